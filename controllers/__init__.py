@@ -1,0 +1,1 @@
+"""Controllers for the HuREx knee twin, installed as ``hurex_mj.controllers``."""

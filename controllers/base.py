@@ -1,0 +1,51 @@
+"""The controller interface every controller of the project implements.
+
+Controllers are discrete-time systems with explicit internal state, in the style of
+python-control / Drake: a declared sample time ``sample_time`` (s), ``reset()`` to the
+initial state, and ``step(t, measurement, reference)`` that maps one sensor reading and
+one reference sample to the two valve duties, held by the runner (zero-order hold) for
+one sample time. Controllers see only :class:`hurex_mj.sensors.Measurement` (never the
+twin's ground truth) and only the nominal model parameters they were built with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from hurex_mj.sensors import Measurement
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """Desired knee motion at one instant (twin convention, + = flexion).
+
+    | field | unit |
+    |---|---|
+    | angle | rad |
+    | velocity | rad/s |
+    | acceleration | rad/s^2 |
+    | jerk | rad/s^3 |
+    | hip_angle, hip_velocity, hip_acceleration | rad, rad/s, rad/s^2 (the prescribed hip input, known to the trainer) |
+    """
+
+    angle: float
+    velocity: float = 0.0
+    acceleration: float = 0.0
+    jerk: float = 0.0
+    hip_angle: float = 0.0
+    hip_velocity: float = 0.0
+    hip_acceleration: float = 0.0
+
+
+class Controller(Protocol):
+    #: Sample time, s (0.01 s = the paper's 100 Hz CompactRIO).
+    sample_time: float
+
+    def reset(self) -> None:
+        """Return to the initial internal state."""
+        ...
+
+    def step(self, t: float, measurement: Measurement, reference: ReferenceSample) -> tuple[float, float]:
+        """Valve duties (flexor, extensor) in [-1, 1] for the next sample period."""
+        ...

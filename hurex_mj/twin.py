@@ -1,0 +1,293 @@
+"""KneeTwin: the HuREx knee plant (MuJoCo + pneumatics + sensors) behind a small API.
+
+Action (``step(valves=...)``): two signed valve duties, held for ``duration`` s.
+
+| index | PMA | duty u in [-1, 1] (clipped) |
+|---|---|---|
+| 0 | flexor (contracts as theta_k grows) | u > 0 inlet from supply, u < 0 exhaust |
+| 1 | extensor | same |
+
+Ground truth (attributes):
+
+| attribute | unit | meaning |
+|---|---|---|
+| `time` | s | simulated time |
+| `knee`, `knee_velocity` | rad, rad/s | theta_k, + = flexion (eq 1) |
+| `hip`, `hip_velocity` | rad, rad/s | theta_h, + = extension; theta_h + theta_k = 0 hangs vertically |
+| `pressures_bar` / `pressures_pa` | bar gauge / Pa abs, (2,) | PMA pressures |
+| `cable_forces` | N, (2,) | cable tensions (>= 0) |
+| `contractions` | m, (2,) | PMA contractions of eq 14 |
+| `air_used` | kg | air drawn from the supply since reset (both PMAs, net of back-flow) |
+| `air_exhausted` | kg | air vented to atmosphere since reset |
+
+``measure()`` returns the same quantities through the sensor layer (noise, quantisation,
+delay). A state no real device can be in (NaN, pressure outside (0, supply], contraction
+outside 0-25 %, a pushing cable) raises :class:`PhysicallyImpossibleState`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from typing import Iterator, Sequence
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from hurex_mj.callbacks import KneeLoad, PneumaticCallbacks
+from hurex_mj.model import build_mjcf, resolve_indices
+from hurex_mj.params import TwinParams, check_names
+from hurex_mj.sensors import Measurement, SensorSpec, SensorSuite
+from hurex_mj.trajectories import Constant, Trajectory
+from hurex_mj.units import PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.valves import ProportionalValves, ValveBank, clip_duty
+
+#: Margin above the supply pressure, Pa, for the impossible-state check. Explicit Euler on
+#: eq 8 can step up to ~1 Pa past the supply as the inflow's square-root law closes
+#: (see README, "Integrator"); adiabatic compression of a closed PMA can add a little
+#: more. Anything beyond 5 kPa (0.05 bar) would be a modelling error, not physics.
+SUPPLY_MARGIN_PA = 5_000.0
+#: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
+CONTRACTION_BOUNDS_M = (0.0, 0.25 * PMA_REST_LENGTH_M)
+
+
+class PhysicallyImpossibleState(RuntimeError):
+    """The simulated state left what the device can physically do."""
+
+
+class KneePhysics(mjcf.Physics):
+    """dm_control Physics of the knee with named accessors (ground truth)."""
+
+    def knee_angle(self) -> float:
+        """theta_k, rad."""
+        return float(self.named.data.qpos["knee"])
+
+    def hip_angle(self) -> float:
+        """theta_h, rad."""
+        return float(self.named.data.qpos["hip"])
+
+    def cable_tensions(self) -> np.ndarray:
+        """Cable tensions (flexor, extensor), N >= 0."""
+        return -np.asarray(self.named.data.actuator_force[["flexor_pma", "extensor_pma"]])
+
+    def pressures_pa(self) -> np.ndarray:
+        """PMA pressures (flexor, extensor), Pa absolute."""
+        adr = self.model.actuator_actadr[:2]
+        return np.asarray(self.data.act[adr + 2])
+
+
+class KneeTwin:
+    """The HuREx knee twin.
+
+    ``KneeTwin()`` is the nominal device; keyword overrides change parameters
+    (``KneeTwin(shank_mass=6.0)``), see :class:`hurex_mj.params.TwinParams` for every name,
+    unit and range. ``hip`` is the prescribed hip trajectory (default: held at 0 rad),
+    ``valves`` the valve bank, ``sensors`` the sensor specification (default: ideal),
+    ``knee_loads`` external knee torques (patient model, disturbances), ``seed`` seeds the
+    sensor noise generator.
+    """
+
+    def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,
+                 valves: ValveBank | None = None, sensors: SensorSpec | None = None,
+                 knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, **overrides: float) -> None:
+        check_names(overrides)
+        self.params = (params or TwinParams()).replace(**overrides) if overrides else (params or TwinParams())
+        self.mjcf_model = build_mjcf(self.params)
+        self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
+        self.model: mujoco.MjModel = self.physics.model.ptr
+        self.data: mujoco.MjData = self.physics.data.ptr
+        self.indices = resolve_indices(self.model)
+        self.valves = valves or ProportionalValves(self.params.valve_area_max)
+        self.sensor_spec = sensors or SensorSpec.ideal()
+        self._seed = seed
+        self._callbacks = PneumaticCallbacks(self.model, self.params, self.indices, self.valves,
+                                             hip or Constant(0.0), knee_loads)
+        self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
+        self._time_at_reset = 0.0
+        self.reset()
+
+    # ---- lifecycle ----
+    def reset(self, knee: float = 0.0, pressures_bar: Sequence[float] = (2.0, 2.0), *,
+              knee_velocity: float = 0.0, seed: int | None = None) -> Measurement:
+        """Start at rest: knee angle (rad), PMA gauge pressures (bar), hip on its trajectory.
+
+        Re-seeds the sensor noise with `seed` (default: the constructor's seed), so a
+        reset run is reproducible bit for bit. Returns the first measurement.
+        """
+        p = self.params
+        _check_range("knee", knee, -p.knee_limit, p.knee_limit, "rad")
+        _check_range("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
+        pressures = tuple(pressures_bar)
+        if len(pressures) != 2:
+            raise ValueError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
+        for k, value in enumerate(pressures):
+            _check_range(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
+        mujoco.mj_resetData(self.model, self.data)
+        idx = self.indices
+        hip_angle, hip_velocity, _ = self._callbacks.hip.state(0.0)
+        self.data.qpos[idx.hip_qpos] = hip_angle
+        self.data.qvel[idx.hip_dof] = hip_velocity
+        self.data.qpos[idx.knee_qpos] = knee
+        self.data.qvel[idx.knee_dof] = knee_velocity
+        for k, adr in enumerate(idx.pma_act_adr):
+            self.data.act[adr + 2] = pressures[k] * PA_PER_BAR + p.atmosphere_pa
+        with self._callbacks.installed():
+            mujoco.mj_forward(self.model, self.data)
+        self._callbacks.step_count = 0
+        self._time_at_reset = self.data.time
+        rng = np.random.default_rng(self._seed if seed is None else seed)
+        self._sensors.reset(self.truth(), rng)
+        return self.measure()
+
+    @contextlib.contextmanager
+    def callbacks(self) -> Iterator["KneeTwin"]:
+        """Keep the twin's MuJoCo callbacks installed across many ``step`` calls (faster).
+
+        Also the way to step ``twin.model`` / ``twin.data`` with raw ``mujoco.mj_step``;
+        outside this block the callbacks are not installed and raw stepping would be wrong
+        (the twin detects it at its next ``step`` or ``measure`` and raises).
+        """
+        with self._callbacks.installed():
+            yield self
+
+    def step(self, valves: Sequence[float], duration: float | None = None) -> None:
+        """Hold the two valve duties (clipped to [-1, 1]) for `duration` s (default: one timestep).
+
+        `duration` is rounded to a whole number of timesteps and must be at least one.
+        """
+        duties = tuple(valves)
+        if len(duties) != 2:
+            raise ValueError(f"valves must be two duties in [-1, 1], got {valves!r}")
+        for k, u in enumerate(duties):
+            if not math.isfinite(u):
+                raise ValueError(f"valves[{k}] = {u!r} is not finite; duties are in [-1, 1]")
+        dt = self.params.timestep
+        n = 1 if duration is None else int(round(duration / dt))
+        if duration is not None and (not math.isfinite(duration) or n < 1):
+            raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s")
+        self._check_integrity()
+        for k, act_id in enumerate(self.indices.pma_actuators):
+            self.data.ctrl[act_id] = clip_duty(float(duties[k]))
+        with self._callbacks.installed():
+            mujoco.mj_step(self.model, self.data, nstep=n)
+        self._check_physical()
+        self._sensors.record(self.truth())
+
+    # ---- ground truth ----
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def knee(self) -> float:
+        return float(self.data.qpos[self.indices.knee_qpos])
+
+    @property
+    def knee_velocity(self) -> float:
+        return float(self.data.qvel[self.indices.knee_dof])
+
+    @property
+    def hip(self) -> float:
+        return float(self.data.qpos[self.indices.hip_qpos])
+
+    @property
+    def hip_velocity(self) -> float:
+        return float(self.data.qvel[self.indices.hip_dof])
+
+    @property
+    def pressures_pa(self) -> np.ndarray:
+        return np.array([self.data.act[a + 2] for a in self.indices.pma_act_adr])
+
+    @property
+    def pressures_bar(self) -> np.ndarray:
+        return (self.pressures_pa - self.params.atmosphere_pa) / PA_PER_BAR
+
+    @property
+    def cable_forces(self) -> np.ndarray:
+        return -np.array([self.data.actuator_force[a] for a in self.indices.pma_actuators])
+
+    @property
+    def contractions(self) -> np.ndarray:
+        lengths = np.array([self.data.actuator_length[a] for a in self.indices.pma_actuators])
+        return self.params.contraction_at_zero_angle - lengths
+
+    @property
+    def duties(self) -> np.ndarray:
+        """The duties being applied (after clipping)."""
+        return np.array([self.data.ctrl[a] for a in self.indices.pma_actuators])
+
+    @property
+    def air_used_per_pma(self) -> np.ndarray:
+        """Air drawn from the supply by each PMA since reset, kg (net of back-flow)."""
+        return np.array([self.data.act[a] for a in self.indices.pma_act_adr])
+
+    @property
+    def air_used(self) -> float:
+        """Air drawn from the supply since reset, kg."""
+        return float(self.air_used_per_pma.sum())
+
+    @property
+    def air_exhausted_per_pma(self) -> np.ndarray:
+        """Air vented to atmosphere by each PMA since reset, kg."""
+        return np.array([self.data.act[a + 1] for a in self.indices.pma_act_adr])
+
+    @property
+    def air_exhausted(self) -> float:
+        return float(self.air_exhausted_per_pma.sum())
+
+    @property
+    def hip_torque(self) -> float:
+        """Torque the hip drive applies to follow theta_h(t), N m."""
+        return float(self.data.actuator_force[self.indices.hip_actuator])
+
+    @property
+    def hip_trajectory(self) -> Trajectory:
+        return self._callbacks.hip
+
+    def truth(self) -> Measurement:
+        """The ground truth in the layout of a measurement."""
+        return Measurement(time=self.time, knee=self.knee, knee_velocity=self.knee_velocity, hip=self.hip,
+                           cable_forces=self.cable_forces, pressures_bar=self.pressures_bar)
+
+    def measure(self) -> Measurement:
+        """Sensor readings now (noise, quantisation and delay per the SensorSpec)."""
+        self._check_integrity()
+        return self._sensors.read()
+
+    # ---- checks ----
+    def _check_integrity(self) -> None:
+        steps = int(round((self.data.time - self._time_at_reset) / self.params.timestep))
+        if steps != self._callbacks.step_count:
+            raise RuntimeError(
+                f"the twin's model was stepped {steps - self._callbacks.step_count} time(s) without its "
+                "pneumatic callbacks (MuJoCo would silently use gain 1, bias 0, act_dot 0); step through "
+                "twin.step(), or call mujoco.mj_step inside `with twin.callbacks():`")
+
+    def _check_physical(self) -> None:
+        p = self.params
+        state = np.concatenate([self.data.qpos, self.data.qvel, self.data.act])
+        if not np.all(np.isfinite(state)):
+            raise PhysicallyImpossibleState(f"non-finite state at t = {self.time:.4f} s: {state}")
+        pressures = self.pressures_pa
+        if np.any(pressures <= 0.0) or np.any(pressures > p.supply_pa + SUPPLY_MARGIN_PA):
+            raise PhysicallyImpossibleState(
+                f"PMA pressure {pressures} Pa abs at t = {self.time:.4f} s is outside "
+                f"(0, {p.supply_pa + SUPPLY_MARGIN_PA:.0f}] Pa (vacuum to supply + {SUPPLY_MARGIN_PA:.0f} Pa)")
+        contractions = self.contractions
+        lo, hi = CONTRACTION_BOUNDS_M
+        if np.any(contractions < lo) or np.any(contractions > hi):
+            raise PhysicallyImpossibleState(
+                f"PMA contraction {contractions} m at t = {self.time:.4f} s is outside [{lo}, {hi}] m (0-25 %)")
+        if np.any(self.cable_forces < 0.0):
+            raise PhysicallyImpossibleState(f"a cable pushes: forces {self.cable_forces} N at t = {self.time:.4f} s")
+        if any(w.number for w in self.data.warning):
+            raise PhysicallyImpossibleState(f"MuJoCo warnings at t = {self.time:.4f} s: {self._warnings()}")
+
+    def _warnings(self) -> dict[str, int]:
+        return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number}
+
+
+def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:
+    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range [{low:g}, {high:g}] {unit}")
