@@ -107,6 +107,11 @@ class SensorSuite:
         self._max_delay = max_delay
         self._history: deque[Measurement] = deque()
 
+    @property
+    def needs_history(self) -> bool:
+        """True if some channel is delayed, so ground truth must be recorded every step."""
+        return self._max_delay > 0.0
+
     def reset(self, truth: Measurement, rng: np.random.Generator | None = None) -> None:
         """Forget the history; start from `truth` (and a new generator if given)."""
         if rng is not None:
@@ -116,18 +121,21 @@ class SensorSuite:
 
     def record(self, truth: Measurement) -> None:
         """Append a ground-truth sample; drop those older than the longest delay needs."""
+        if not self.needs_history:
+            return
         self._history.append(truth)
         horizon = truth.time - self._max_delay
         while len(self._history) > 1 and self._history[1].time <= horizon + 1e-12:
             self._history.popleft()
 
-    def read(self) -> Measurement:
-        """The measurement now: each channel delayed, then noisy, then quantised."""
-        now = self._history[-1].time
+    def read(self, current: Measurement) -> Measurement:
+        """The measurement of the `current` ground truth: each channel delayed (from the
+        recorded history), then noisy, then quantised."""
+        now = current.time
         values = {}
         for name in _CHANNELS:
             channel: ChannelSpec = getattr(self.spec, name)
-            sample = self._sample_at(now - channel.delay)
+            sample = current if channel.delay == 0.0 else self._sample_at(now - channel.delay)
             values[name] = self._corrupt(np.asarray(getattr(sample, name), float), channel)
         return Measurement(time=now, knee=float(values["knee"]), knee_velocity=float(values["knee_velocity"]),
                            hip=float(values["hip"]), cable_forces=values["cable_forces"],

@@ -172,7 +172,8 @@ class KneeTwin:
         with self._callbacks.installed():
             mujoco.mj_step(self.model, self.data, nstep=n)
         self._check_physical()
-        self._sensors.record(self.truth())
+        if self._sensors.needs_history:
+            self._sensors.record(self.truth())
 
     # ---- ground truth ----
     @property
@@ -253,7 +254,7 @@ class KneeTwin:
     def measure(self) -> Measurement:
         """Sensor readings now (noise, quantisation and delay per the SensorSpec)."""
         self._check_integrity()
-        return self._sensors.read()
+        return self._sensors.read(self.truth())
 
     # ---- checks ----
     def _check_integrity(self) -> None:
@@ -265,27 +266,35 @@ class KneeTwin:
                 "twin.step(), or call mujoco.mj_step inside `with twin.callbacks():`")
 
     def _check_physical(self) -> None:
-        p = self.params
-        state = np.concatenate([self.data.qpos, self.data.qvel, self.data.act])
-        if not np.all(np.isfinite(state)):
-            raise PhysicallyImpossibleState(f"non-finite state at t = {self.time:.4f} s: {state}")
-        pressures = self.pressures_pa
-        if np.any(pressures <= 0.0) or np.any(pressures > p.supply_pa + SUPPLY_MARGIN_PA):
-            raise PhysicallyImpossibleState(
-                f"PMA pressure {pressures} Pa abs at t = {self.time:.4f} s is outside "
-                f"(0, {p.supply_pa + SUPPLY_MARGIN_PA:.0f}] Pa (vacuum to supply + {SUPPLY_MARGIN_PA:.0f} Pa)")
-        contractions = self.contractions
+        """Raise PhysicallyImpossibleState if the state left what the device can do.
+
+        Plain float checks on the hot path; the message is built only on failure.
+        """
+        d, idx = self.data, self.indices
+        p_max = self.params.supply_pa + SUPPLY_MARGIN_PA
         lo, hi = CONTRACTION_BOUNDS_M
-        if np.any(contractions < lo) or np.any(contractions > hi):
-            raise PhysicallyImpossibleState(
-                f"PMA contraction {contractions} m at t = {self.time:.4f} s is outside [{lo}, {hi}] m (0-25 %)")
-        if np.any(self.cable_forces < 0.0):
-            raise PhysicallyImpossibleState(f"a cable pushes: forces {self.cable_forces} N at t = {self.time:.4f} s")
-        if any(w.number for w in self.data.warning):
-            raise PhysicallyImpossibleState(f"MuJoCo warnings at t = {self.time:.4f} s: {self._warnings()}")
+        ref = self.params.contraction_at_zero_angle
+        for k, adr in enumerate(idx.pma_act_adr):
+            pressure = d.act[adr + 2]
+            if not 0.0 < pressure <= p_max:  # also false for NaN
+                self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
+                                       f"(vacuum to supply + {SUPPLY_MARGIN_PA:.0f} Pa)")
+            contraction = ref - d.actuator_length[idx.pma_actuators[k]]
+            if not lo <= contraction <= hi:
+                self._raise_impossible(f"PMA {k} contraction {contraction!r} m is outside [{lo}, {hi}] m (0-25 %)")
+            if d.actuator_force[idx.pma_actuators[k]] > 0.0:
+                self._raise_impossible(f"cable {k} pushes with {d.actuator_force[idx.pma_actuators[k]]!r} N")
+        if not (math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[1]) and math.isfinite(d.act.sum())):
+            self._raise_impossible(f"non-finite state: qpos {d.qpos}, qvel {d.qvel}, act {d.act}")
+        if d.warning.number.any():
+            self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
+
+    def _raise_impossible(self, what: str) -> None:
+        raise PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}")
 
     def _warnings(self) -> dict[str, int]:
-        return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number}
+        numbers = self.data.warning.number
+        return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n}
 
 
 def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:

@@ -1,0 +1,39 @@
+# Two commands do all the set-up on a fresh machine with python3 and make:
+#   make paper   the paper's experiments: figures, metrics and REPORT.md in out/paper/
+#   make test    the whole test suite (including the slow, full-length runs)
+# Both create the virtual environment in .venv on first use and reuse it afterwards.
+
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+DEPS_STAMP := $(VENV)/.deps-stamp
+OUT ?= out/paper
+export MUJOCO_GL ?= egl
+
+.PHONY: paper test test-fast bench video-demo install clean
+
+$(DEPS_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
+	$(BIN)/python -m pip install --quiet ".[test,video]"
+	touch $(DEPS_STAMP)
+
+# The package itself is reinstalled (non-editable, no dependency changes) on every use,
+# so the tests always run against the installed layout, as a user gets it.
+install: $(DEPS_STAMP)
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --force-reinstall .
+
+paper: install
+	$(BIN)/hurex-mj paper --out $(OUT)
+
+test: install
+	$(BIN)/pytest
+
+test-fast: install
+	$(BIN)/pytest -m "not slow"
+
+bench: install
+	$(BIN)/hurex-mj bench
+
+clean:
+	rm -rf $(VENV) build *.egg-info out
