@@ -123,7 +123,7 @@ def compile_model(params: TwinParams, scene: bool = True) -> tuple[mujoco.MjMode
 def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """Dense joint-space inertia matrix, kg m^2 (after mj_forward or mj_step1)."""
     dense = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, dense, data.M)
+    mujoco.mj_fullM(model, data, dense)
     return dense
 
 

@@ -51,6 +51,10 @@ class TwinParams:
     gamma: float = _param(1.4, "-", 1.0, 2.0, "ratio of specific heats of air", low_open=True)
     gas_constant: float = _param(287.0, "J/(kg K)", 0.0, 10_000.0, "specific gas constant of air", low_open=True)
     temperature: float = _param(293.15, "K", 0.0, 400.0, "supply air at 20 degC", low_open=True)
+    overpressure_margin_bar: float = _param(
+        2.0, "bar", 0.0, 10.0,
+        "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
+        "state is treated as impossible; a fast co-contracted release reaches +1.5 bar")
     timestep: float = _param(0.001, "s", 0.0, 0.01, "chosen by the convergence study (README)", low_open=True)
 
     def __post_init__(self) -> None:

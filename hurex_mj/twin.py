@@ -21,8 +21,11 @@ Ground truth (attributes):
 | `air_exhausted` | kg | air vented to atmosphere since reset |
 
 ``measure()`` returns the same quantities through the sensor layer (noise, quantisation,
-delay). A state no real device can be in (NaN, pressure outside (0, supply], contraction
-outside 0-25 %, a pushing cable) raises :class:`PhysicallyImpossibleState`.
+delay). A state no real device can be in (NaN, pressure at or below vacuum or more than
+``overpressure_margin_bar`` above the supply, contraction outside 0-25 %, a pushing cable,
+a MuJoCo warning) raises :class:`PhysicallyImpossibleState`. Pressure can physically
+exceed the supply a little: a closed or slowly venting PMA that is stretched fast is
+compressed (eq 8); the margin bounds that.
 """
 
 from __future__ import annotations
@@ -43,11 +46,6 @@ from hurex_mj.trajectories import Constant, Trajectory
 from hurex_mj.units import PA_PER_BAR, PMA_REST_LENGTH_M
 from hurex_mj.valves import ProportionalValves, ValveBank, clip_duty
 
-#: Margin above the supply pressure, Pa, for the impossible-state check. Explicit Euler on
-#: eq 8 can step up to ~1 Pa past the supply as the inflow's square-root law closes
-#: (see README, "Integrator"); adiabatic compression of a closed PMA can add a little
-#: more. Anything beyond 5 kPa (0.05 bar) would be a modelling error, not physics.
-SUPPLY_MARGIN_PA = 5_000.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, 0.25 * PMA_REST_LENGTH_M)
 
@@ -163,17 +161,28 @@ class KneeTwin:
             if not math.isfinite(u):
                 raise ValueError(f"valves[{k}] = {u!r} is not finite; duties are in [-1, 1]")
         dt = self.params.timestep
-        n = 1 if duration is None else int(round(duration / dt))
-        if duration is not None and (not math.isfinite(duration) or n < 1):
+        if duration is not None and not (math.isfinite(duration) and duration >= 0.5 * dt):
             raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s")
+        n = 1 if duration is None else max(1, int(round(duration / dt)))
         self._check_integrity()
         for k, act_id in enumerate(self.indices.pma_actuators):
             self.data.ctrl[act_id] = clip_duty(float(duties[k]))
         with self._callbacks.installed():
-            mujoco.mj_step(self.model, self.data, nstep=n)
+            try:
+                if self._sensors.needs_history:
+                    # Delayed channels need the truth of every physics step, not every call.
+                    for _ in range(n):
+                        mujoco.mj_step(self.model, self.data)
+                        self._check_physical()
+                        self._sensors.record(self.truth())
+                else:
+                    mujoco.mj_step(self.model, self.data, nstep=n)
+            except Exception:
+                # A callback raised mid-step (e.g. a knee load): keep the step counter
+                # consistent with the time so the twin stays usable after the error.
+                self._callbacks.step_count = self._steps_since_reset()
+                raise
         self._check_physical()
-        if self._sensors.needs_history:
-            self._sensors.record(self.truth())
 
     # ---- ground truth ----
     @property
@@ -257,8 +266,11 @@ class KneeTwin:
         return self._sensors.read(self.truth())
 
     # ---- checks ----
+    def _steps_since_reset(self) -> int:
+        return int(round((self.data.time - self._time_at_reset) / self.params.timestep))
+
     def _check_integrity(self) -> None:
-        steps = int(round((self.data.time - self._time_at_reset) / self.params.timestep))
+        steps = self._steps_since_reset()
         if steps != self._callbacks.step_count:
             raise RuntimeError(
                 f"the twin's model was stepped {steps - self._callbacks.step_count} time(s) without its "
@@ -271,14 +283,15 @@ class KneeTwin:
         Plain float checks on the hot path; the message is built only on failure.
         """
         d, idx = self.data, self.indices
-        p_max = self.params.supply_pa + SUPPLY_MARGIN_PA
+        margin_pa = self.params.overpressure_margin_bar * PA_PER_BAR
+        p_max = self.params.supply_pa + margin_pa
         lo, hi = CONTRACTION_BOUNDS_M
         ref = self.params.contraction_at_zero_angle
         for k, adr in enumerate(idx.pma_act_adr):
             pressure = d.act[adr + 2]
             if not 0.0 < pressure <= p_max:  # also false for NaN
                 self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
-                                       f"(vacuum to supply + {SUPPLY_MARGIN_PA:.0f} Pa)")
+                                       f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
             contraction = ref - d.actuator_length[idx.pma_actuators[k]]
             if not lo <= contraction <= hi:
                 self._raise_impossible(f"PMA {k} contraction {contraction!r} m is outside [{lo}, {hi}] m (0-25 %)")
