@@ -1,1 +1,64 @@
-"""Controllers for the HuREx knee twin, installed as ``hurex_mj.controllers``."""
+"""Controllers for the HuREx knee twin, installed as ``hurex_mj.controllers``.
+
+| name | class | paper |
+|---|---|---|
+| ``pid`` | :class:`ImpedancePID` | section 4.1, Fig 4: impedance (PD) -> cable forces -> one force PID per PMA |
+| ``ff_pid`` | :class:`FeedforwardPID` | section 4.2, Fig 5: eqs 12-14 feed-forward duties + the same feedback |
+
+Both follow :class:`hurex_mj.controllers.base.Controller` (``sample_time``, ``reset()``,
+``step(t, measurement, reference) -> (duty0, duty1)``), are built from the NOMINAL
+parameters only, and expose ``cocontraction_force`` (N) for the runner's initial state.
+``make_controller(name, nominal=None, **options)`` builds one by name; the options are
+the constructors' keywords (gains in ``impedance_pid.DEFAULTS``).
+"""
+
+from __future__ import annotations
+
+import inspect
+
+from hurex_mj.params import TwinParams
+
+from hurex_mj.controllers.base import Controller, ReferenceSample
+from hurex_mj.controllers.feedforward import FeedforwardPID
+from hurex_mj.controllers.impedance_pid import DEFAULTS, ImpedancePID
+
+CONTROLLERS = {"pid": ImpedancePID, "ff_pid": FeedforwardPID}
+
+
+def controller_options(name: str) -> list[str]:
+    """The keyword options controller `name` accepts."""
+    cls = _lookup(name)
+    names: list[str] = []
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        for p in inspect.signature(klass.__init__).parameters.values():
+            if p.kind is p.KEYWORD_ONLY and p.name not in names:
+                names.append(p.name)
+    return names
+
+
+def _lookup(name: str):
+    try:
+        return CONTROLLERS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
+
+
+def make_controller(name: str, nominal: TwinParams | None = None, **options) -> Controller:
+    """The controller `name` (one of :data:`CONTROLLERS`) for the nominal parameters `nominal`.
+
+    Unknown names and options raise ``ValueError`` listing the valid ones; a bad value
+    raises ``ValueError`` naming the option and its allowed range.
+    """
+    cls = _lookup(name)
+    valid = controller_options(name)
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown option(s) {', '.join(unknown)} for controller {name!r}; "
+                         f"valid options: {', '.join(valid)}")
+    return cls(nominal, **options)
+
+
+__all__ = ["CONTROLLERS", "make_controller", "controller_options", "ImpedancePID", "FeedforwardPID", "Controller",
+           "ReferenceSample", "DEFAULTS"]

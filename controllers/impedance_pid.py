@@ -1,0 +1,215 @@
+"""Impedance + force PID: the paper's closed-loop baseline (section 4.1, Fig 4).
+
+Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings only:
+
+1. **Knee estimate.** A :class:`~hurex_mj.controllers.filters.TrackingFilter` turns the
+   encoder angle into (theta_hat, omega_hat). It is aided by the reference's acceleration
+   (kinematic information the trainer has, not a plant model), so a low bandwidth rejects
+   encoder noise without lagging the motion. ``velocity_source="sensor"`` uses the
+   measured knee velocity instead of omega_hat.
+2. **Impedance.** tau_d = K e + D (omega_d - omega_hat) + K_i int(e) dt, e = theta_d -
+   theta_hat, N m; the integral is clamped to +-``integral_limit`` (anti-windup). No
+   gravity compensation and no other model term: the baseline is model-free apart from
+   the co-contraction force, as in the paper.
+
+   *Why an integral term* (the paper's impedance is a PD, ``integral_gain=0`` gives it):
+   on this plant a PD cannot meet the issue's targets for the +-50 % mass cases and the
+   0.5 deg encoder-noise case at the same time. A model error is a slow torque error
+   (for the mass, Delta G sin(theta) = 0.77 N m at 10 deg), so the error is about that
+   torque over the loop's stiffness at 0.05 Hz; with a PD the stiffness is K, which
+   then has to be >= ~110 N m/rad, and the loop's crossover K/B >= 11 rad/s needs an
+   estimator fast enough to pass the encoder noise into the valves. Measured with the
+   FF+PID on the twin (60 s sine): K = 60 gives 0.48 deg RMSE at -50 % mass; K = 120
+   meets the mass cases (0.25 deg) but gives 0.157 deg RMSE and 5.3x the noiseless air
+   under 0.5 deg noise (with an 8 rad/s estimator it goes unstable at -50 % friction).
+   With K_i the stiffness at 0.05 Hz is |K + K_i / (j w)| = 320 N m/rad while the
+   crossover stays at ~4 rad/s, and every target is met (``DEFAULTS``).
+3. **Force split (eq 11, corrected).** The paper writes F_di = tau_d / r + F_ni for both
+   cables. With the twin's (and the paper's eq 5) torque tau = (F0 - F1) r that gives
+   F0 - F1 = 0, i.e. no torque at all, whatever tau_d: the agonist and the antagonist
+   must change in opposite directions. We use the symmetric split
+
+       F_d0 = F_n + tau_d / (2 r),   F_d1 = F_n - tau_d / (2 r),
+
+   which (a) delivers exactly tau_d, (b) keeps the mean tension, hence the co-contraction
+   and the joint's passive stiffness, at F_n, (c) is smooth in tau_d (no switching
+   between agonist and antagonist at tau_d = 0, which would make the force references,
+   and the feed-forward's force rates, jump), and (d) halves the largest force change
+   compared with loading one cable only, which keeps both pressure excursions (and the
+   air spent) small. When |tau_d| / (2 r) would take a cable below ``min_force`` (a
+   cable cannot push, and a slack cable loses the pulley), that cable is held at
+   ``min_force`` and the other carries the whole torque, min_force + |tau_d| / r: the
+   torque is still exact and both forces stay positive; the split is continuous there.
+4. **Force PIDs.** One :class:`~hurex_mj.controllers.pid.PID` per PMA on the load-cell
+   error gives the valve duty in [-1, 1] (derivative on the measurement through a
+   first-order filter, back-calculation anti-windup, saturation).
+
+``cocontraction_force`` is F_n (N); the runner starts the plant at the static state with
+that mean tension (``runner.run(..., initial_mean_force=controller.cocontraction_force)``).
+The controller is built from the NOMINAL parameters (``nominal``); it never sees the
+plant's.
+
+The default gains (:data:`DEFAULTS`) are shared by both controllers and were tuned on
+the twin for the issue's targets on the paper's sine (force loop: kp k_f T ~ 0.36 at the
+~3,600 N/s per unit duty of a PMA filling from the 6 bar supply, ~0.13 when exhausting).
+"""
+
+from __future__ import annotations
+
+import math
+
+from hurex_mj.params import TwinParams
+
+from hurex_mj.controllers.base import ReferenceSample
+from hurex_mj.controllers.filters import TrackingFilter
+from hurex_mj.controllers.pid import PID
+
+#: Default gains, shared by both controllers (tuned on the twin, see the module docstring).
+DEFAULTS = {
+    "stiffness": 30.0,             # K, N m/rad
+    "damping": 2.0,                # D, N m s/rad
+    "integral_gain": 100.0,        # K_i, N m/(rad s)
+    "integral_limit": 20.0,        # N m, clamp of the integral torque (anti-windup)
+    "cocontraction_force": 300.0,  # F_n, N
+    "min_force": 30.0,             # N, lowest cable force reference
+    "force_kp": 0.01,              # duty per N
+    "force_ki": 0.01,              # duty per N s
+    "force_kd": 0.0,               # duty s per N
+    "force_filter_time": 0.02,     # s, derivative filter of the force PIDs
+    "estimator_bandwidth": 12.0,   # rad/s, knee tracking filter
+    "estimator_damping": 1.0,
+}
+
+VELOCITY_SOURCES = ("estimate", "sensor")
+
+
+def split_torque(tau: float, radius: float, mean_force: float, min_force: float) -> tuple[float, float]:
+    """Cable forces (flexor, extensor), N, giving torque `tau` N m over the pulley `radius` m.
+
+    Symmetric about `mean_force` while both stay >= `min_force`; beyond, the slack-side
+    cable holds `min_force` and the other carries all of `tau`. See the module docstring.
+    """
+    half = 0.5 * tau / radius
+    if mean_force - abs(half) >= min_force:
+        return mean_force + half, mean_force - half
+    if tau >= 0.0:
+        return min_force + tau / radius, min_force
+    return min_force, min_force - tau / radius
+
+
+def split_torque_rate(tau: float, tau_rate: float, radius: float, mean_force: float,
+                      min_force: float) -> tuple[float, float, float, float]:
+    """(F0, F1, dF0/dt, dF1/dt) of :func:`split_torque` for torque `tau` changing at `tau_rate` N m/s."""
+    half = 0.5 * tau / radius
+    if mean_force - abs(half) >= min_force:
+        rate = 0.5 * tau_rate / radius
+        return mean_force + half, mean_force - half, rate, -rate
+    if tau >= 0.0:
+        return min_force + tau / radius, min_force, tau_rate / radius, 0.0
+    return min_force, min_force - tau / radius, 0.0, -tau_rate / radius
+
+
+def _check_gain(name: str, value: float, low: float = 0.0, low_open: bool = False) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value > low if low_open else value >= low)
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {'(' if low_open else '['}{low:g}, inf)")
+    return float(value)
+
+
+class ImpedancePID:
+    """Impedance (PID on the knee angle) -> cable forces -> one force PID per PMA -> valve duties."""
+
+    name = "pid"
+
+    def __init__(self, nominal: TwinParams | None = None, *, sample_time: float = 0.01,
+                 stiffness: float = DEFAULTS["stiffness"], damping: float = DEFAULTS["damping"],
+                 integral_gain: float = DEFAULTS["integral_gain"],
+                 integral_limit: float = DEFAULTS["integral_limit"],
+                 cocontraction_force: float = DEFAULTS["cocontraction_force"],
+                 min_force: float = DEFAULTS["min_force"],
+                 force_kp: float = DEFAULTS["force_kp"], force_ki: float = DEFAULTS["force_ki"],
+                 force_kd: float = DEFAULTS["force_kd"], force_filter_time: float = DEFAULTS["force_filter_time"],
+                 estimator_bandwidth: float = DEFAULTS["estimator_bandwidth"],
+                 estimator_damping: float = DEFAULTS["estimator_damping"],
+                 velocity_source: str = "estimate", anti_windup: str = "back_calculation") -> None:
+        self.nominal = nominal or TwinParams()
+        self.sample_time = _check_gain("sample_time", sample_time, 0.0, low_open=True)
+        self.stiffness = _check_gain("stiffness", stiffness)
+        self.damping = _check_gain("damping", damping)
+        self.integral_gain = _check_gain("integral_gain", integral_gain)
+        self.integral_limit = _check_gain("integral_limit", integral_limit)
+        self.min_force = _check_gain("min_force", min_force, 0.0, low_open=True)
+        self.cocontraction_force = _check_gain("cocontraction_force", cocontraction_force)
+        if self.cocontraction_force <= self.min_force:
+            raise ValueError(f"cocontraction_force = {cocontraction_force!r} N is outside the allowed range "
+                             f"({self.min_force:g}, inf) N: it must exceed min_force")
+        if velocity_source not in VELOCITY_SOURCES:
+            raise ValueError(f"velocity_source = {velocity_source!r}; valid: {', '.join(VELOCITY_SOURCES)}")
+        self.velocity_source = velocity_source
+        self.radius = float(self.nominal.pulley_radius)
+        self.estimator = TrackingFilter(_check_gain("estimator_bandwidth", estimator_bandwidth, 0.0, True),
+                                        self.sample_time, damping=_check_gain("estimator_damping",
+                                                                              estimator_damping, 0.0, True))
+        self.force_pids = tuple(
+            PID(force_kp, force_ki, force_kd, sample_time=self.sample_time,
+                derivative_filter_time=force_filter_time, output_limits=(-1.0, 1.0), anti_windup=anti_windup)
+            for _ in range(2))
+        self.gains = {"stiffness": self.stiffness, "damping": self.damping,
+                      "integral_gain": self.integral_gain, "integral_limit": self.integral_limit,
+                      "cocontraction_force": self.cocontraction_force, "min_force": self.min_force,
+                      "force_kp": force_kp, "force_ki": force_ki, "force_kd": force_kd,
+                      "force_filter_time": force_filter_time, "estimator_bandwidth": estimator_bandwidth,
+                      "estimator_damping": estimator_damping}
+        self.reset()
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self.integral_torque = 0.0
+        for pid in self.force_pids:
+            pid.reset()
+        #: Last tick's internals, for logging and tests.
+        self.desired_forces = (self.cocontraction_force, self.cocontraction_force)
+        self.feedback_torque = 0.0
+        self.feedforward_duties = (0.0, 0.0)
+
+    # ---- the pieces ----
+    def estimate(self, measurement, reference: ReferenceSample) -> tuple[float, float]:
+        """(theta_hat rad, omega_hat rad/s) from this reading."""
+        angle, velocity = self.estimator.update(measurement.knee, reference.acceleration)
+        if self.velocity_source == "sensor":
+            velocity = measurement.knee_velocity
+        return angle, velocity
+
+    def impedance_torque(self, reference: ReferenceSample, angle: float, velocity: float) -> float:
+        """tau_d = K e + D e-dot + I, e = theta_d - theta_hat, I the clamped integral of K_i e, N m."""
+        error = reference.angle - angle
+        integral = self.integral_torque
+        tau = self.stiffness * error + self.damping * (reference.velocity - velocity) + integral
+        if self.integral_gain:
+            integral += self.integral_gain * self.sample_time * error
+            limit = self.integral_limit
+            self.integral_torque = limit if integral > limit else (-limit if integral < -limit else integral)
+        return tau
+
+    def feedforward(self, t: float, reference: ReferenceSample) -> tuple[float, float, float]:
+        """(torque N m, duty0, duty1) of the feed-forward path: none for the baseline."""
+        return 0.0, 0.0, 0.0
+
+    # ---- Controller protocol ----
+    def step(self, t: float, measurement, reference: ReferenceSample) -> tuple[float, float]:
+        angle, velocity = self.estimate(measurement, reference)
+        tau_fb = self.impedance_torque(reference, angle, velocity)
+        tau_ff, u0_ff, u1_ff = self.feedforward(t, reference)
+        f0, f1 = split_torque(tau_ff + tau_fb, self.radius, self.cocontraction_force, self.min_force)
+        forces = measurement.cable_forces
+        pid0, pid1 = self.force_pids
+        u0 = pid0.step(f0, float(forces[0]), u0_ff)
+        u1 = pid1.step(f1, float(forces[1]), u1_ff)
+        self.desired_forces = (f0, f1)
+        self.feedback_torque = tau_fb
+        self.feedforward_duties = (u0_ff, u1_ff)
+        return u0, u1
+
+
+__all__ = ["ImpedancePID", "DEFAULTS", "split_torque", "split_torque_rate", "VELOCITY_SOURCES"]
