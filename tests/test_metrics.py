@@ -1,0 +1,159 @@
+"""Metrics on synthetic logs with known answers; targets and report rendering on synthetic records."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hurex_mj import metrics
+from hurex_mj.experiments import PAPER_SET, evaluate_targets
+from hurex_mj.runner import RunLog
+from hurex_mj.units import AIR_DENSITY_NORMAL_KG_M3
+
+DT = 0.01
+AMPLITUDE = math.radians(10.0)
+PERIOD = 20.0
+
+
+def make_log(knee, reference, *, t=None, knee_measured=None, duties=None, pressures=None, air=None, compute=None) -> RunLog:
+    t = np.arange(len(reference)) * DT if t is None else t
+    n = len(t)
+    return RunLog(time=t, reference=np.asarray(reference, float), knee=np.asarray(knee, float),
+                  knee_measured=np.asarray(knee if knee_measured is None else knee_measured, float),
+                  knee_velocity=np.zeros(n), hip=np.zeros(n),
+                  pressures_bar=np.ones((n, 2)) if pressures is None else pressures,
+                  cable_forces=np.full((n, 2), 300.0),
+                  duties=np.zeros((n, 2)) if duties is None else duties,
+                  air_used=np.zeros(n) if air is None else air,
+                  compute_time=np.full(n, 2e-5) if compute is None else compute)
+
+
+def sine_log(lag: float, cycles: int = 3) -> RunLog:
+    t = np.arange(int(round(cycles * PERIOD / DT)) + 1) * DT
+    w = 2.0 * math.pi / PERIOD
+    return make_log(AMPLITUDE * np.sin(w * (t - lag)), AMPLITUDE * np.sin(w * t), t=t)
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.013, 0.1, -0.25, 1.0])
+def test_shifted_sine_has_known_lag_rmse_and_max(lag):
+    log = sine_log(lag)
+    w = 2.0 * math.pi / PERIOD
+    # sin(w(t - lag)) - sin(wt) = -2 sin(w lag / 2) cos(wt - w lag / 2)
+    expected_max = math.degrees(2.0 * AMPLITUDE * abs(math.sin(w * lag / 2.0)))
+    assert metrics.phase_lag_s(log) == pytest.approx(lag, abs=1e-4)
+    assert metrics.rmse_deg(log) == pytest.approx(expected_max / math.sqrt(2.0), rel=2e-3, abs=1e-9)
+    assert metrics.max_abs_error_deg(log) == pytest.approx(expected_max, rel=1e-3, abs=1e-9)
+
+
+def test_constant_offset():
+    n = 501
+    reference = np.linspace(0.0, 0.2, n)
+    log = make_log(reference + math.radians(0.3), reference)
+    assert metrics.rmse_deg(log) == pytest.approx(0.3)
+    assert metrics.max_abs_error_deg(log) == pytest.approx(0.3)
+    assert metrics.mean_error_deg(log) == pytest.approx(0.3)
+
+
+def test_error_is_on_the_true_knee_not_the_measurement():
+    t = np.arange(1001) * DT
+    reference = AMPLITUDE * np.sin(t)
+    noisy = reference + np.random.default_rng(0).normal(0.0, 0.01, t.size)
+    log = make_log(reference, reference, knee_measured=noisy)
+    assert metrics.rmse_deg(log) == 0.0
+    assert metrics.max_abs_error_deg(log) == 0.0
+
+
+def test_window_start():
+    t = np.arange(1001) * DT
+    knee = np.where(t < 2.0, math.radians(1.0), 0.0)
+    log = make_log(knee, np.zeros_like(t), t=t)
+    assert metrics.rmse_deg(log, start=2.0) == 0.0
+    assert metrics.max_abs_error_deg(log) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="start"):
+        metrics.rmse_deg(log, start=100.0)
+
+
+def test_lag_of_a_constant_reference_is_nan():
+    log = make_log(np.full(100, 0.1), np.zeros(100))
+    assert math.isnan(metrics.phase_lag_s(log))
+
+
+def test_air_in_grams_and_normal_litres():
+    n = 101
+    log = make_log(np.zeros(n), np.zeros(n), air=np.linspace(0.0005, 0.0025, n))  # 2 g over the run
+    assert metrics.air_used_g(log) == pytest.approx(2.0)
+    assert metrics.air_used_nl(log) == pytest.approx(2.0 / AIR_DENSITY_NORMAL_KG_M3)
+
+
+def test_valve_reversals_ignore_the_dead_band():
+    flexor = [0.5, 0.003, -0.5, -0.3, 0.0, 0.4, 0.6, -0.003, 0.5]   # + - + : 2 reversals
+    extensor = [0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1]  # 8 reversals
+    duties = np.column_stack([flexor, extensor])
+    log = make_log(np.zeros(9), np.zeros(9), duties=duties)
+    assert metrics.count_reversals(np.array(flexor)) == 2
+    assert metrics.count_reversals(np.array(extensor)) == 8
+    assert metrics.count_reversals(np.array(extensor), deadband=0.2) == 0
+    assert metrics.valve_reversals(log) == 10
+
+
+def test_peak_pressure_and_tick_times():
+    n = 11
+    pressures = np.column_stack([np.linspace(1, 2, n), np.linspace(3, 0.5, n)])
+    compute = np.full(n, 10e-6)
+    compute[5] = 50e-6
+    compute[-1] = 1.0  # the final row has no controller call: excluded
+    log = make_log(np.zeros(n), np.zeros(n), pressures=pressures, compute=compute)
+    assert metrics.peak_pressure_bar(log) == pytest.approx(3.0)
+    ticks = metrics.tick_times_us(log)
+    assert ticks.shape == (n - 1,)
+    assert ticks.max() == pytest.approx(50.0)
+
+
+def test_compute_metrics_is_strict_json_with_every_key():
+    record = metrics.compute_metrics(sine_log(0.05), scenario="s", controller="c")
+    for key in ("scenario", "controller", "rmse_deg", "max_abs_error_deg", "phase_lag_s", "air_used_g", "air_used_nl",
+                "valve_reversals", "peak_pressure_bar", "tick_mean_us", "tick_max_us"):
+        assert key in record
+    json.dumps(metrics.json_safe(record), allow_nan=False)
+    constant = metrics.compute_metrics(make_log(np.zeros(50), np.zeros(50)))
+    assert metrics.json_safe(constant)["phase_lag_s"] is None
+
+
+# ---- targets ----
+def records(ff_rmse: float = 0.02, pid_rmse: float = 0.2, ff_air: float = 1.0, pid_air: float = 2.0,
+            noise_air: float = 1.5, tick: float = 20.0) -> list[dict]:
+    out = []
+    for entry in PAPER_SET:
+        for controller, rmse, air in (("pid", pid_rmse, pid_air), ("ff_pid", ff_rmse, ff_air)):
+            if controller == "ff_pid" and entry.scenario == "sine_position_noise":
+                air = noise_air
+            out.append({"scenario": entry.scenario, "controller": controller, "rmse_deg": rmse, "air_used_g": air,
+                        "tick_mean_us": tick, "tick_p99_us": 2 * tick})
+    return out
+
+
+def test_targets_all_pass_on_good_records():
+    results = evaluate_targets(records())
+    assert results and all(r.passed for r in results), [r for r in results if not r.passed]
+    assert any("nominal_sine" in r.target and "<= 0.05" in r.required for r in results)
+
+
+@pytest.mark.parametrize("change, failing", [
+    (dict(ff_rmse=0.3, pid_rmse=0.2), "beats PID"),
+    (dict(ff_rmse=0.06, pid_rmse=1.0), "nominal_sine: FF+PID RMSE"),
+    (dict(ff_rmse=0.04, pid_rmse=0.1), "PID RMSE / FF+PID RMSE"),
+    (dict(ff_air=3.0, noise_air=3.0), "air <= PID air"),
+    (dict(noise_air=2.5), "noiseless"),
+    (dict(tick=150.0), "controller tick"),
+])
+def test_targets_fail_when_they_should(change, failing):
+    results = evaluate_targets(records(**change))
+    assert any(failing in r.target and r.passed is False for r in results)
+
+
+def test_missing_runs_are_not_passes():
+    results = evaluate_targets(records()[2:])
+    assert any(r.passed is None and r.measured == "missing" for r in results)

@@ -1,0 +1,255 @@
+"""Scenario files: every shipped one loads and runs; bad files are rejected with the file,
+the key and the allowed keys or range in the message; perturbations reach the twin."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hurex_mj import disturbances as dist
+from hurex_mj.experiments import PAPER_SET
+from hurex_mj.params import TwinParams
+from hurex_mj.resources import scenario_dir
+from hurex_mj.scenario import (ScenarioError, build, load_scenario, resolve, run_scenario,
+                               shipped_scenarios)
+from hurex_mj.twin import PhysicallyImpossibleState
+
+SHIPPED = [p.stem for p in shipped_scenarios()]
+SHORT = 0.3  # s, the fast suite's horizon
+
+MINIMAL = """
+description = "test"
+[reference]
+kind = "sine"
+amplitude_deg = 10.0
+period = 20.0
+cycles = 3.0
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+# ---- shipped files ----
+def test_the_paper_set_is_shipped():
+    assert {e.scenario for e in PAPER_SET} <= set(SHIPPED)
+    assert (scenario_dir() / "README.md").is_file()
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_scenario_loads_with_a_description_and_both_controllers(name):
+    scenario = load_scenario(name)
+    assert scenario.name == name
+    assert scenario.description
+    assert set(scenario.run.controllers) == {"pid", "ff_pid"}
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("controller", ["pid", "ff_pid"])
+def test_every_shipped_scenario_runs_on_a_short_horizon(name, controller):
+    log = run_scenario(load_scenario(name), controller, duration=SHORT)
+    ticks = int(round(SHORT / 0.01))
+    assert log.time.shape == (ticks + 1,)
+    assert log.time[-1] == pytest.approx(SHORT)
+    assert np.all(np.isfinite(log.knee)) and np.all(np.isfinite(log.pressures_bar))
+    assert log.knee[0] == pytest.approx(log.reference[0])  # starts at rest on the reference
+
+
+def test_scenarios_by_path_and_by_name_are_the_same():
+    by_name = load_scenario("nominal_sine")
+    by_path = load_scenario(scenario_dir() / "nominal_sine.toml")
+    by_str_path = load_scenario(str(scenario_dir() / "nominal_sine.toml"))
+    assert by_name.source == by_path.source == by_str_path.source
+    assert by_name.reference_options == by_path.reference_options
+
+
+def test_unknown_name_lists_the_shipped_ones():
+    with pytest.raises(FileNotFoundError, match="nominal_sine"):
+        resolve("no_such_scenario")
+    with pytest.raises(FileNotFoundError, match="missing.toml"):
+        resolve("somewhere/missing.toml")
+
+
+# ---- what the paper scenarios contain ----
+def test_plant_changes_leave_the_controllers_on_the_nominal_model():
+    heavy = load_scenario("shank_mass_plus50")
+    assert heavy.plant.shank_mass == pytest.approx(1.5 * TwinParams().shank_mass)
+    assert heavy.nominal == TwinParams()
+    setup = build(heavy, "ff_pid", duration=SHORT)
+    assert setup.twin.params.shank_mass == pytest.approx(6.0)
+    assert setup.controller.nominal.shank_mass == pytest.approx(4.0)
+    light = load_scenario("friction_minus50")
+    assert light.plant.knee_friction == pytest.approx(0.5 * TwinParams().knee_friction)
+    assert light.plant_changes == {"knee_friction": pytest.approx(5.0)}
+
+
+def test_noise_scenario_sets_half_a_degree_on_the_knee_sensor_only():
+    scenario = load_scenario("sine_position_noise")
+    assert scenario.sensors.knee.noise_std == pytest.approx(math.radians(0.5))
+    assert scenario.sensors.knee_velocity.noise_std == 0.0
+    assert scenario.plant == scenario.nominal
+
+
+def test_noise_is_on_the_measurement_and_reproducible():
+    scenario = load_scenario("sine_position_noise")
+    first = run_scenario(scenario, "pid", duration=SHORT)
+    second = run_scenario(scenario, "pid", duration=SHORT)
+    np.testing.assert_array_equal(first.knee_measured, second.knee_measured)
+    noise = np.degrees(first.knee_measured - first.knee)[1:]
+    assert 0.3 < np.std(noise) < 0.7
+
+
+def test_torque_disturbance_is_a_spasm_like_pulse_mid_run():
+    scenario = load_scenario("torque_disturbance")
+    (pulse,) = scenario.disturbances
+    assert isinstance(pulse, dist.TorquePulse)
+    assert 5.0 <= abs(pulse.peak) <= 10.0 and pulse.duration == pytest.approx(0.3)
+    assert 0.0 < pulse.start < 60.0
+
+
+def test_a_disturbance_reaches_the_twin(tmp_path):
+    text = MINIMAL + """
+[[disturbance]]
+kind = "torque_pulse"
+start_s = 0.05
+duration_s = 0.2
+peak_nm = 8.0
+shape = "rectangle"
+"""
+    pushed = run_scenario(load_scenario(write(tmp_path, text, "pulse.toml")), "pid", duration=SHORT)
+    quiet = run_scenario(load_scenario(write(tmp_path, MINIMAL, "quiet.toml")), "pid", duration=SHORT)
+    assert np.max(pushed.knee - quiet.knee) > math.radians(0.5)  # + torque flexes the knee
+
+
+def test_valve_faults_reach_the_twin(tmp_path):
+    text = MINIMAL + "[valves]\narea_scale = [0.5, 1.0]\nleak_area_m2 = [0.0, 1e-7]\n"
+    setup = build(load_scenario(write(tmp_path, text, "valves.toml")), "pid")
+    assert setup.twin.valves.area_scale == (0.5, 1.0)
+    assert setup.twin.valves.leak_area == (0.0, 1e-7)
+
+
+def test_duration_comes_from_override_then_run_then_reference(tmp_path):
+    scenario = load_scenario("nominal_sine")
+    assert build(scenario, "pid").duration == pytest.approx(60.0)  # 3 cycles of 20 s
+    assert build(scenario, "pid", duration=2.0).duration == 2.0
+    fixed = load_scenario(write(tmp_path, MINIMAL + "[run]\nduration_s = 7.5\n", "fixed.toml"))
+    assert build(fixed, "pid").duration == 7.5
+
+
+def test_controller_options_reach_the_controller(tmp_path):
+    text = MINIMAL + "[controller]\nstiffness = 100.0\n[controller.ff_pid]\nstiffness = 120.0\n"
+    scenario = load_scenario(write(tmp_path, text, "gains.toml"))
+    assert build(scenario, "pid").controller.stiffness == 100.0
+    assert build(scenario, "ff_pid").controller.stiffness == 120.0
+
+
+def test_physically_impossible_state_names_scenario_controller_and_time(monkeypatch):
+    import hurex_mj.runner
+
+    def explode(twin, *args, **kwargs):
+        raise PhysicallyImpossibleState("PMA pressure out of range at t = 1.2300 s")
+
+    monkeypatch.setattr(hurex_mj.runner, "run", explode)
+    with pytest.raises(PhysicallyImpossibleState, match=r"nominal_sine.*ff_pid.*t = "):
+        run_scenario(load_scenario("nominal_sine"), "ff_pid", duration=SHORT)
+
+
+# ---- bad files: file, key and allowed keys / range in the message ----
+BAD = [
+    ("unknown top-level key", MINIMAL + "colour = 'red'\n", ["colour", "allowed keys", "reference"]),
+    ("unknown plant key", MINIMAL + "[plant]\nshank_mas = 5.0\n", ["plant", "shank_mas", "allowed keys", "shank_mass"]),
+    ("plant out of range", MINIMAL + "[plant]\nshank_mass = 80.0\n", ["plant.shank_mass", "80", "(0, 50] kg"]),
+    ("plant scale out of range", MINIMAL + "[plant]\nshank_length_scale = 5.0\n",
+     ["plant.shank_length_scale", "gives shank_length = 2.25", "(0, 1] m"]),
+    ("scale factor out of range", MINIMAL + "[plant]\nknee_friction_scale = -1.0\n",
+     ["plant.knee_friction_scale", "(0, 10]"]),
+    ("both value and scale", MINIMAL + "[plant]\nshank_mass = 5.0\nshank_mass_scale = 1.5\n",
+     ["shank_mass", "not both"]),
+    ("unknown sensor key", MINIMAL + "[sensors]\nknee_noise = 0.5\n", ["sensors", "knee_noise", "knee_noise_deg"]),
+    ("sensor noise out of range", MINIMAL + "[sensors]\nknee_noise_deg = 20.0\n",
+     ["sensors.knee_noise_deg", "20", "[0, 10] deg"]),
+    ("sensor noise of the wrong type", MINIMAL + "[sensors]\nknee_noise_deg = 'lots'\n",
+     ["sensors.knee_noise_deg", "[0, 10] deg"]),
+    ("unknown run key", MINIMAL + "[run]\nlength = 5.0\n", ["run", "length", "duration_s"]),
+    ("duration out of range", MINIMAL + "[run]\nduration_s = -1.0\n", ["run.duration_s", "(0, 3600] s"]),
+    ("seed not an integer", MINIMAL + "[run]\nseed = 1.5\n", ["run.seed", "integer"]),
+    ("unknown controller", MINIMAL + "[run]\ncontrollers = ['pid', 'lqr']\n", ["run.controllers[1]", "lqr", "ff_pid"]),
+    ("unknown controller option", MINIMAL + "[controller.pid]\nstifness = 1.0\n",
+     ["controller.pid", "stifness", "stiffness"]),
+    ("unknown disturbance kind", MINIMAL + "[[disturbance]]\nkind = 'kick'\n",
+     ["disturbance[0].kind", "kick", "torque_pulse"]),
+    ("disturbance key missing", MINIMAL + "[[disturbance]]\nkind = 'torque_pulse'\nstart_s = 1.0\npeak_nm = 5.0\n",
+     ["disturbance[0].duration_s", "required"]),
+    ("disturbance out of range", MINIMAL + "[[disturbance]]\nkind = 'torque_pulse'\nstart_s = 1.0\n"
+     "duration_s = 0.3\npeak_nm = 500.0\n", ["peak_nm", "500", "[-50, 50] N m"]),
+    ("unknown disturbance key", MINIMAL + "[[disturbance]]\nkind = 'torque_pulse'\nstart = 1.0\n",
+     ["disturbance[0]", "start", "start_s"]),
+    ("bad pulse shape", MINIMAL + "[[disturbance]]\nkind = 'torque_pulse'\nstart_s = 1.0\nduration_s = 0.3\n"
+     "peak_nm = 5.0\nshape = 'square'\n", ["shape", "square", "half_sine"]),
+    ("unknown reference option", MINIMAL.replace("cycles = 3.0", "cycles = 3.0\nwobble = 1.0"),
+     ["reference", "wobble", "amplitude_deg"]),
+    ("reference out of range", MINIMAL.replace("amplitude_deg = 10.0", "amplitude_deg = 500.0"),
+     ["reference", "amplitude_deg", "500", "[0, 80] deg"]),
+    ("unknown reference kind", MINIMAL.replace('kind = "sine"', 'kind = "square"'),
+     ["reference.kind", "square", "sine"]),
+    ("missing reference", 'description = "no reference"\n', ["[reference]", "required"]),
+    ("table given as a value", "sensors = 3\n" + MINIMAL, ["sensors", "table"]),
+    ("bad valve pair", MINIMAL + "[valves]\narea_scale = [1.0]\n", ["valves.area_scale", "two numbers"]),
+    ("not TOML", "this is = = not toml\n", ["not valid TOML"]),
+]
+
+
+@pytest.mark.parametrize("case, text, fragments", BAD, ids=[b[0] for b in BAD])
+def test_bad_scenario_files_are_rejected_with_file_key_and_range(tmp_path, case, text, fragments):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert message.startswith(str(path)), message
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+
+
+def test_scenario_error_is_a_value_error():
+    assert issubclass(ScenarioError, ValueError)
+
+
+# ---- disturbances ----
+@pytest.mark.parametrize("shape, middle", [("half_sine", 1.0), ("rectangle", 1.0), ("triangle", 1.0),
+                                           ("raised_cosine", 1.0)])
+def test_pulse_shapes_peak_in_the_middle_and_vanish_outside(shape, middle):
+    pulse = dist.TorquePulse(start=2.0, duration=0.4, peak=-8.0, shape=shape)
+    assert pulse.torque(2.2, 0.0, 0.0) == pytest.approx(-8.0 * middle)
+    assert pulse.torque(1.99, 0.0, 0.0) == 0.0 and pulse.torque(2.41, 0.0, 0.0) == 0.0
+    assert isinstance(pulse.torque(2.1, 0.0, 0.0), float)
+
+
+def test_half_sine_pulse_impulse():
+    pulse = dist.TorquePulse(start=0.0, duration=0.3, peak=8.0)
+    t = np.linspace(0.0, 0.3, 30001)
+    impulse = np.trapezoid([pulse.torque(x, 0.0, 0.0) for x in t], t)
+    assert impulse == pytest.approx(2.0 / math.pi * 8.0 * 0.3, rel=1e-6)
+
+
+def test_other_loads():
+    assert dist.ConstantTorque(2.0, start=1.0, stop=2.0).torque(1.5, 0.0, 0.0) == 2.0
+    assert dist.ConstantTorque(2.0, start=1.0, stop=2.0).torque(2.5, 0.0, 0.0) == 0.0
+    assert dist.SineTorque(3.0, period=4.0).torque(1.0, 0.0, 0.0) == pytest.approx(3.0)
+    catch = dist.Spasticity(gain=2.0, threshold=1.0)
+    assert catch.torque(0.0, 0.0, 0.5) == 0.0
+    assert catch.torque(0.0, 0.0, 3.0) == pytest.approx(-4.0)
+    assert catch.torque(0.0, 0.0, -3.0) == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("kwargs", [dict(start=-1.0, duration=0.3, peak=1.0), dict(start=0.0, duration=0.0, peak=1.0),
+                                    dict(start=0.0, duration=0.3, peak=math.nan),
+                                    dict(start=0.0, duration=0.3, peak=1.0, shape="square")])
+def test_bad_pulses_are_rejected(kwargs):
+    with pytest.raises(ValueError):
+        dist.TorquePulse(**kwargs)
