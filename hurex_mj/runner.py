@@ -85,7 +85,7 @@ class RunLog:
                 for k in range(values.shape[1]):
                     columns.append(values[:, k])
                     names.append(f"{f.name}_{k}_{units[f.name]}")
-        np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names), comments="")
+        np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names), comments="", fmt="%.10g")
         return path
 
 
