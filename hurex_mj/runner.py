@@ -91,11 +91,14 @@ class RunLog:
 
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
         initial_mean_force: float = 400.0,
-        progress: Callable[[float], None] | None = None) -> RunLog:
+        progress: Callable[[float], None] | None = None,
+        on_tick: Callable[[KneeTwin, ReferenceSample], None] | None = None) -> RunLog:
     """Run `controller` on `twin` tracking `reference` for `duration` s from rest on the reference.
 
     `initial_mean_force` (N) is the mean cable tension of the initial static state.
     `progress`, if given, is called with the fraction done about every 1 % of the run.
+    `on_tick`, if given, is called at every tick (including the final state) with the twin
+    and the reference sample, after the tick's log row (the video recorder uses it).
     """
     ts = controller.sample_time
     n_ticks = int(round(duration / ts))
@@ -116,6 +119,8 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
             duties = controller.step(t, measurement, ref) if k < n_ticks else tuple(twin.duties)
             elapsed = wallclock.perf_counter() - tic
             _append(rows, twin, ref, measurement, duties, elapsed)
+            if on_tick is not None:
+                on_tick(twin, ref)
             if k == n_ticks:
                 break
             twin.step(duties, ts)
