@@ -154,7 +154,7 @@ class TextList:
 Spec = Number | Text | Pair | TextList
 
 TOP_LEVEL_KEYS = ("name", "description", "figure", "reference", "nominal", "plant", "sensors", "valves",
-                  "disturbance", "run", "controller")
+                  "patient", "disturbance", "run", "controller")
 
 SENSOR_KEYS: dict[str, Spec] = {
     "preset": Text(("ideal", "realistic")),
@@ -184,6 +184,20 @@ DISTURBANCE_KEYS: dict[str, dict[str, Spec]] = {
 #: Keys each disturbance kind must give (the rest have defaults).
 DISTURBANCE_REQUIRED = {"torque_pulse": ("start_s", "duration_s", "peak_nm"), "constant_torque": ("torque_nm",),
                         "sine_torque": ("amplitude_nm", "period_s"), "spasticity": ("gain_nm_s_per_rad",)}
+
+#: [patient]: hurex_mj.patient.PatientKnee fields, in scenario units (degrees for angles).
+PATIENT_KEYS: dict[str, Spec] = {
+    "stiffness_nm_per_rad": Number("N m/rad", 0.0, 500.0),
+    "rest_angle_deg": Number("deg", -28.0, 143.0),
+    "damping_nm_s_per_rad": Number("N m s/rad", 0.0, 50.0),
+    "extension_stop_torque_nm": Number("N m", 0.0, 100.0),
+    "extension_stop_scale_deg": Number("deg", 0.0, 57.0, low_open=True),
+    "flexion_stop_angle_deg": Number("deg", 29.0, 171.0),
+    "flexion_stop_torque_nm": Number("N m", 0.0, 100.0),
+    "flexion_stop_scale_deg": Number("deg", 0.0, 57.0, low_open=True),
+    "spasticity_gain_nm_s_per_rad": Number("N m s/rad", 0.0, 100.0),
+    "spasticity_threshold_deg_s": Number("deg/s", 0.0, 1000.0),
+}
 
 #: Scale factors <field>_scale in [plant] / [nominal].
 SCALE = Number("x nominal", 0.0, 10.0, low_open=True)
@@ -302,7 +316,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
         reference_kind=kind, reference_options=options, nominal=nominal, plant=plant,
         plant_changes=_changes(nominal, plant), sensors=sensors, sensor_settings=sensor_settings,
         valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area_m2", (0.0, 0.0)),
-        disturbances=_disturbances(data.get("disturbance", [])), run=run,
+        disturbances=_patient(_table(data, "patient")) + _disturbances(data.get("disturbance", [])), run=run,
         controller_options=_controller_options(_table(data, "controller"), controllers),
         source=source, text=text)
 
@@ -442,6 +456,37 @@ def _make_disturbance(kind: str, v: dict[str, Any]) -> Any:
     if kind == "sine_torque":
         return SineTorque(float(v["amplitude_nm"]), float(v["period_s"]), float(v.get("start_s", 0.0)))
     return Spasticity(float(v["gain_nm_s_per_rad"]), float(rad(v.get("threshold_deg_s", 0.0))))
+
+
+# ---- [patient] ----
+def _patient(table: Mapping[str, Any]) -> tuple[Any, ...]:
+    """A PatientKnee from the [patient] table (none if the table is absent)."""
+    if not table:
+        return ()
+    from hurex_mj.patient import PatientKnee
+
+    v = _checked("patient", table, PATIENT_KEYS)
+    defaults = PatientKnee()
+    spasticity = None
+    if v.get("spasticity_gain_nm_s_per_rad", 0.0) > 0.0:
+        spasticity = Spasticity(float(v["spasticity_gain_nm_s_per_rad"]),
+                                float(rad(v.get("spasticity_threshold_deg_s", 0.0))))
+    try:
+        return (PatientKnee(
+            stiffness=float(v.get("stiffness_nm_per_rad", defaults.stiffness)),
+            rest_angle=float(rad(v["rest_angle_deg"])) if "rest_angle_deg" in v else defaults.rest_angle,
+            damping=float(v.get("damping_nm_s_per_rad", defaults.damping)),
+            extension_stop_torque=float(v.get("extension_stop_torque_nm", defaults.extension_stop_torque)),
+            extension_stop_scale=(float(rad(v["extension_stop_scale_deg"])) if "extension_stop_scale_deg" in v
+                                  else defaults.extension_stop_scale),
+            flexion_stop_angle=(float(rad(v["flexion_stop_angle_deg"])) if "flexion_stop_angle_deg" in v
+                                else defaults.flexion_stop_angle),
+            flexion_stop_torque=float(v.get("flexion_stop_torque_nm", defaults.flexion_stop_torque)),
+            flexion_stop_scale=(float(rad(v["flexion_stop_scale_deg"])) if "flexion_stop_scale_deg" in v
+                                else defaults.flexion_stop_scale),
+            spasticity=spasticity),)
+    except ValueError as exc:
+        raise ScenarioError(f"patient: {exc}") from None
 
 
 # ---- [run] / [controller] ----
