@@ -34,6 +34,10 @@ test-fast: install
 
 bench: install
 	$(BIN)/hurex-mj bench
+	$(BIN)/hurex-mj video --benchmark
+
+video-demo: install
+	$(BIN)/hurex-mj video nominal_sine --controller ff_pid --duration 20 --out out/video/nominal_sine_ff_pid.mp4
 
 clean:
 	rm -rf $(VENV) build *.egg-info out

@@ -45,8 +45,17 @@ def test_installed_package_carries_its_data() -> None:
     package_dir = Path(hurex_mj.__file__).parent
     assert resources.asset_path("hurex_knee", "scene.xml").is_relative_to(package_dir)
     assert resources.scenario_dir().is_relative_to(package_dir)
-    import hurex_mj.controllers
-    assert Path(hurex_mj.controllers.__file__).is_relative_to(package_dir)
+    from hurex_mj import controllers
+    assert Path(controllers.__file__).is_relative_to(package_dir)
+
+
+def test_source_checkout_runs_as_a_package(tmp_path) -> None:
+    """`python -m hurex_mj` from a checkout's root (which shadows the installed package)
+    still finds hurex_mj.controllers: the top-level controllers/ folder is mapped in."""
+    root = Path(__file__).resolve().parent.parent
+    code = "import hurex_mj.controllers as c; print(c.__file__)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True)
+    assert Path(out.stdout.strip()).resolve().parent.name in ("controllers",)
 
 
 def test_import_is_side_effect_free() -> None:
