@@ -59,6 +59,7 @@ from __future__ import annotations
 import math
 
 from hurex_mj.params import TwinParams
+from hurex_mj.validation import check_number
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
@@ -110,11 +111,7 @@ def split_torque_rate(tau: float, tau_rate: float, radius: float, mean_force: fl
 
 
 def _check_gain(name: str, value: float, low: float = 0.0, low_open: bool = False) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value > low if low_open else value >= low)
-    if not ok:
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {'(' if low_open else '['}{low:g}, inf)")
-    return float(value)
+    return check_number(name, value, low, math.inf, low_open=low_open)
 
 
 class ImpedancePID:

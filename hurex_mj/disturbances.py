@@ -21,20 +21,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hurex_mj.validation import check_number
+
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
 
 
 def _check_finite(name: str, value: float, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range (-inf, inf) {unit}")
+    check_number(name, value, unit=unit)
 
 
 def _check_non_negative(name: str, value: float, unit: str, strict: bool = False) -> None:
-    _check_finite(name, value, unit)
-    if value < 0.0 or (strict and value == 0.0):
-        bracket = "(" if strict else "["
-        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range {bracket}0, inf) {unit}")
+    check_number(name, value, 0.0, math.inf, unit, low_open=strict)
 
 
 @dataclass(frozen=True)

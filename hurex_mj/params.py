@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hurex_mj import units
+from hurex_mj.validation import check_number, range_text
 
 
 def _param(default: float, unit: str, low: float, high: float, source: str,
@@ -25,9 +26,7 @@ def _param(default: float, unit: str, low: float, high: float, source: str,
 
 
 def _range_text(meta: dict) -> str:
-    left = "(" if meta["low_open"] else "["
-    right = ")" if meta["high_open"] else "]"
-    return f"{left}{meta['low']:g}, {meta['high']:g}{right}"
+    return range_text(meta["low"], meta["high"], low_open=meta["low_open"], high_open=meta["high_open"])
 
 
 @dataclass(frozen=True)
@@ -106,14 +105,8 @@ class TwinParams:
 
 
 def _check_field(name: str, value: Any, meta: dict) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number in {meta['unit']}, got {value!r}")
-    value = float(value)
-    too_low = value <= meta["low"] if meta["low_open"] else value < meta["low"]
-    too_high = value >= meta["high"] if meta["high_open"] else value > meta["high"]
-    if not math.isfinite(value) or too_low or too_high:
-        raise ValueError(
-            f"{name} = {value!r} {meta['unit']} is outside the allowed range {_range_text(meta)} {meta['unit']}")
+    check_number(name, value, meta["low"], meta["high"], meta["unit"], low_open=meta["low_open"],
+                 high_open=meta["high_open"])
 
 
 def check_names(changes: dict) -> None:

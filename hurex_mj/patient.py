@@ -31,13 +31,11 @@ import math
 from dataclasses import dataclass
 
 from hurex_mj.disturbances import Spasticity, TorquePulse
+from hurex_mj.validation import check_number
 
 
 def _check(name: str, value: float, low: float, high: float, unit: str, low_open: bool = False) -> None:
-    bad_low = value <= low if low_open else value < low
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or bad_low or value > high:
-        bracket = "(" if low_open else "["
-        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range {bracket}{low:g}, {high:g}] {unit}")
+    check_number(name, value, low, high, unit, low_open=low_open)
 
 
 @dataclass(frozen=True)

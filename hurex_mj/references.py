@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, fields
 from hurex_mj import conventions, gait
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.params import TwinParams
+from hurex_mj.validation import check_number
 from hurex_mj.trajectories import Constant, Fourier, Sine
 
 _DEG = math.pi / 180.0
@@ -39,14 +40,7 @@ KNEE_LIMIT = TwinParams().knee_limit
 
 def _check(name: str, value, low: float, high: float, unit: str, low_open: bool = False,
            high_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a number in {unit}, got {value!r}")
-    too_low = value <= low if low_open else value < low
-    too_high = value >= high if high_open else value > high
-    if too_low or too_high:
-        left, right = "(" if low_open else "[", ")" if high_open else "]"
-        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range {left}{low:g}, {high:g}{right} {unit}")
-    return float(value)
+    return check_number(name, value, low, high, unit, low_open=low_open, high_open=high_open)
 
 
 def _check_knee_range(kind: str, low: float, high: float) -> None:

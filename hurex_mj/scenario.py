@@ -62,6 +62,7 @@ from hurex_mj.params import TwinParams
 from hurex_mj.resources import scenario_dir
 from hurex_mj.sensors import ChannelSpec, SensorSpec
 from hurex_mj.units import rad
+from hurex_mj.validation import range_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -95,10 +96,7 @@ class Number:
     integer: bool = False
 
     def range_text(self) -> str:
-        left = "(" if self.low_open or self.low == -math.inf else "["
-        right = ")" if self.high_open or self.high == math.inf else "]"
-        unit = f" {self.unit}" if self.unit else ""
-        return f"{left}{self.low:g}, {self.high:g}{right}{unit}"
+        return range_text(self.low, self.high, self.unit, low_open=self.low_open, high_open=self.high_open)
 
     def check(self, where: str, value: Any) -> float:
         kind = "an integer" if self.integer else "a number"

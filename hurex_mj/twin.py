@@ -44,6 +44,7 @@ from hurex_mj.params import TwinParams, check_names
 from hurex_mj.sensors import Measurement, SensorSpec, SensorSuite
 from hurex_mj.trajectories import Constant, Trajectory
 from hurex_mj.units import PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.validation import check_number
 from hurex_mj.valves import ProportionalValves, ValveBank, clip_duty
 
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
@@ -311,5 +312,4 @@ class KneeTwin:
 
 
 def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:
-    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{name} = {value!r} {unit} is outside the allowed range [{low:g}, {high:g}] {unit}")
+    check_number(name, value if not isinstance(value, np.floating) else float(value), low, high, unit)
