@@ -18,8 +18,15 @@ Conventions (stated once, used everywhere):
 | `phase_lag_s` | s | time shift that best aligns the knee with the reference (least squares); + = the knee lags; NaN for a constant reference |
 | `air_used_g`, `air_used_nl` | g, normal litres (DIN 1343) | air drawn from the supply, both PMAs, net of back-flow |
 | `valve_reversals` | count | sign changes of each valve duty, ignoring duties within the dead band, summed over both valves |
-| `peak_pressure_bar` | bar gauge | highest PMA pressure of either muscle |
+| `peak_pressure_bar`, `min_pressure_bar` | bar gauge | highest / lowest PMA pressure of either muscle |
 | `peak_cable_force_n`, `min_cable_force_n` | N | extreme cable tensions (min 0 = a cable went slack) |
+| `duty_saturation_fraction` | 0-1 | fraction of ticks where either valve's duty is at its limit, abs(u) >= 0.999 (the valve is fully open: asking for more flow cannot get it) |
+| `duty_saturation_fraction_flexor`, `_extensor` | 0-1 | the same for each valve alone |
+| `pressure_at_supply_fraction` | 0-1 | fraction of ticks where either PMA is within 0.05 bar of the supply pressure (filling can go no further); NaN when the supply pressure is not given |
+| `pressure_at_atmosphere_fraction` | 0-1 | fraction of ticks where either PMA is within 0.05 bar of 0 bar gauge (exhausting can go no further) |
+
+Fractions "of ticks" count the controller ticks (every row but the final state); the
+ticks are equally spaced, so they are also fractions of the run's time.
 | `tick_mean_us`, `tick_median_us`, `tick_p99_us`, `tick_max_us` | microsecond | wall time of `controller.step` per tick (the mean and max include the process being preempted on a busy machine; the median does not) |
 """
 
@@ -36,6 +43,10 @@ from hurex_mj.units import kg_to_normal_litres
 #: Duties with |u| at or below this are "closed" and neither start nor end a reversal
 #: (0.5 % PWM: well below the ~2 % median duty of a nominal sine, above numerical chatter).
 REVERSAL_DEADBAND = 0.005
+#: A duty with |u| at or above this is saturated (the valve fully open one way).
+SATURATION_DUTY = 0.999
+#: A PMA within this of a pressure limit (the supply, or 0 bar gauge) is at that limit, bar.
+PRESSURE_LIMIT_MARGIN_BAR = 0.05
 #: Largest lag searched by :func:`phase_lag_s`, s (also capped at a quarter of the run).
 MAX_LAG_S = 2.0
 
@@ -148,15 +159,64 @@ def peak_pressure_bar(log: RunLog) -> float:
     return float(np.max(log.pressures_bar))
 
 
+def min_pressure_bar(log: RunLog) -> float:
+    """Lowest PMA pressure of either muscle, bar gauge."""
+    return float(np.min(log.pressures_bar))
+
+
+def peak_cable_force_n(log: RunLog) -> float:
+    """Highest cable tension of either cable, N."""
+    return float(np.max(log.cable_forces))
+
+
+def _tick_rows(values: np.ndarray) -> np.ndarray:
+    """The rows of the controller ticks: every row but the final state (all when only one)."""
+    return values[:-1] if len(values) > 1 else values
+
+
+def duty_saturation_fractions(log: RunLog, threshold: float = SATURATION_DUTY) -> np.ndarray:
+    """Fraction of ticks where each valve's duty has |u| >= `threshold`, one per valve (flexor, extensor)."""
+    duties = np.abs(_tick_rows(np.asarray(log.duties, float)))
+    return np.mean(duties >= threshold, axis=0)
+
+
+def duty_saturation_fraction(log: RunLog, threshold: float = SATURATION_DUTY) -> float:
+    """Fraction of ticks where either valve's duty has |u| >= `threshold` (a valve fully open)."""
+    duties = np.abs(_tick_rows(np.asarray(log.duties, float)))
+    return float(np.mean(np.any(duties >= threshold, axis=1)))
+
+
+def pressure_at_supply_fraction(log: RunLog, supply_pressure_bar: float,
+                                margin: float = PRESSURE_LIMIT_MARGIN_BAR) -> float:
+    """Fraction of ticks where either PMA is within `margin` bar of `supply_pressure_bar` (or above it)."""
+    if not (isinstance(supply_pressure_bar, (int, float)) and math.isfinite(supply_pressure_bar)
+            and supply_pressure_bar > 0.0):
+        raise ValueError(f"supply_pressure_bar = {supply_pressure_bar!r} is outside the allowed range (0, inf) bar")
+    pressures = _tick_rows(np.asarray(log.pressures_bar, float))
+    return float(np.mean(np.any(pressures >= supply_pressure_bar - margin, axis=1)))
+
+
+def pressure_at_atmosphere_fraction(log: RunLog, margin: float = PRESSURE_LIMIT_MARGIN_BAR) -> float:
+    """Fraction of ticks where either PMA is within `margin` bar of 0 bar gauge (or below it)."""
+    pressures = _tick_rows(np.asarray(log.pressures_bar, float))
+    return float(np.mean(np.any(pressures <= margin, axis=1)))
+
+
 def tick_times_us(log: RunLog) -> np.ndarray:
     """Controller compute time per tick, microsecond (the final row, no call, excluded)."""
     return 1e6 * np.asarray(log.compute_time[:-1] if len(log.compute_time) > 1 else log.compute_time)
 
 
-def compute_metrics(log: RunLog, **labels: Any) -> dict[str, Any]:
+def compute_metrics(log: RunLog, supply_pressure_bar: float | None = None, **labels: Any) -> dict[str, Any]:
     """Every metric of the module's table as plain JSON-ready values, after `labels`
-    (e.g. ``scenario=..., controller=...``)."""
+    (e.g. ``scenario=..., controller=...``).
+
+    `supply_pressure_bar` (bar gauge, the plant's ``TwinParams.supply_pressure_bar``) is
+    needed for `pressure_at_supply_fraction` (NaN without it) and is recorded.
+    """
     ticks = tick_times_us(log)
+    saturation = duty_saturation_fractions(log)
+    at_supply = math.nan if supply_pressure_bar is None else pressure_at_supply_fraction(log, supply_pressure_bar)
     record: dict[str, Any] = dict(labels)
     record.update({
         "duration_s": float(log.time[-1] - log.time[0]),
@@ -168,7 +228,14 @@ def compute_metrics(log: RunLog, **labels: Any) -> dict[str, Any]:
         "air_used_nl": air_used_nl(log),
         "valve_reversals": valve_reversals(log),
         "peak_pressure_bar": peak_pressure_bar(log),
-        "peak_cable_force_n": float(np.max(log.cable_forces)),
+        "min_pressure_bar": min_pressure_bar(log),
+        "supply_pressure_bar": math.nan if supply_pressure_bar is None else float(supply_pressure_bar),
+        "duty_saturation_fraction": duty_saturation_fraction(log),
+        "duty_saturation_fraction_flexor": float(saturation[0]),
+        "duty_saturation_fraction_extensor": float(saturation[1]),
+        "pressure_at_supply_fraction": at_supply,
+        "pressure_at_atmosphere_fraction": pressure_at_atmosphere_fraction(log),
+        "peak_cable_force_n": peak_cable_force_n(log),
         "min_cable_force_n": float(np.min(log.cable_forces)),
         "tick_mean_us": float(np.mean(ticks)),
         "tick_median_us": float(np.median(ticks)),

@@ -157,3 +157,69 @@ def test_targets_fail_when_they_should(change, failing):
 def test_missing_runs_are_not_passes():
     results = evaluate_targets(records()[2:])
     assert any(r.passed is None and r.measured == "missing" for r in results)
+
+
+# ---- pneumatic limits (saturation) ----
+def test_duty_saturation_counts_ticks_not_the_final_row():
+    # 11 rows = 10 ticks + the final state (its duties repeat the last tick's and are not counted)
+    flexor = [1.0, 1.0, 0.5, -1.0, 0.0, 0.0, 0.998, 0.0, 0.0, 0.0, 1.0]
+    extensor = [0.0, 0.0, 0.0, -0.9995, 0.999, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0]
+    log = make_log(np.zeros(11), np.zeros(11), duties=np.column_stack([flexor, extensor]))
+    assert metrics.duty_saturation_fractions(log) == pytest.approx([0.3, 0.2])  # ticks 0,1,3 / 3,4
+    assert metrics.duty_saturation_fraction(log) == pytest.approx(0.4)  # either valve: ticks 0,1,3,4
+    assert metrics.duty_saturation_fraction(log, threshold=0.5) == pytest.approx(0.6)  # + ticks 2, 6
+
+
+def test_fully_saturated_and_never_saturated_runs():
+    n = 21
+    full = make_log(np.zeros(n), np.zeros(n), duties=np.column_stack([np.ones(n), -np.ones(n)]))
+    assert metrics.duty_saturation_fraction(full) == 1.0
+    idle = make_log(np.zeros(n), np.zeros(n))
+    assert metrics.duty_saturation_fraction(idle) == 0.0
+
+
+def test_pressure_at_supply_and_at_atmosphere():
+    # 9 rows = 8 ticks + final; supply 6 bar, margin 0.05 bar
+    flexor = [1.0, 5.94, 5.96, 6.0, 3.0, 3.0, 3.0, 3.0, 6.0]
+    extensor = [0.0, 0.03, 0.06, 1.0, 1.0, 5.95, 1.0, 0.05, 0.0]
+    log = make_log(np.zeros(9), np.zeros(9), pressures=np.column_stack([flexor, extensor]))
+    assert metrics.pressure_at_supply_fraction(log, 6.0) == pytest.approx(3 / 8)  # ticks 2, 3, 5
+    assert metrics.pressure_at_supply_fraction(log, 3.0) == pytest.approx(7 / 8)  # >= 2.95: all but tick 0
+    assert metrics.pressure_at_atmosphere_fraction(log) == pytest.approx(3 / 8)  # ticks 0, 1, 7
+    assert metrics.min_pressure_bar(log) == 0.0
+    assert metrics.peak_pressure_bar(log) == 6.0
+    with pytest.raises(ValueError, match=r"supply_pressure_bar = -1 .*\(0, inf\) bar"):
+        metrics.pressure_at_supply_fraction(log, -1)
+
+
+def test_min_pressure_and_peak_cable_force():
+    n = 5
+    log = make_log(np.zeros(n), np.zeros(n), pressures=np.column_stack([[2.0, 1.5, 0.7, 1.0, 2.0], np.full(n, 3.0)]))
+    assert metrics.min_pressure_bar(log) == pytest.approx(0.7)
+    assert metrics.peak_cable_force_n(log) == pytest.approx(300.0)
+
+
+def test_compute_metrics_has_the_saturation_keys():
+    n = 11
+    duties = np.column_stack([np.r_[np.ones(5), np.zeros(6)], np.zeros(n)])
+    pressures = np.column_stack([np.r_[np.full(2, 6.0), np.full(9, 2.0)], np.full(n, 0.01)])
+    log = make_log(np.zeros(n), np.zeros(n), duties=duties, pressures=pressures)
+    record = metrics.compute_metrics(log, 6.0, scenario="s", controller="c")
+    assert record["duty_saturation_fraction"] == pytest.approx(0.5)
+    assert record["duty_saturation_fraction_flexor"] == pytest.approx(0.5)
+    assert record["duty_saturation_fraction_extensor"] == 0.0
+    assert record["pressure_at_supply_fraction"] == pytest.approx(0.2)
+    assert record["pressure_at_atmosphere_fraction"] == 1.0
+    assert record["supply_pressure_bar"] == 6.0
+    assert record["min_pressure_bar"] == pytest.approx(0.01)
+    assert record["scenario"] == "s" and record["controller"] == "c"
+    without = metrics.json_safe(metrics.compute_metrics(log))
+    assert without["pressure_at_supply_fraction"] is None and without["supply_pressure_bar"] is None
+    json.dumps(without, allow_nan=False)
+
+
+def test_targets_ignore_records_outside_the_paper_set():
+    slow_gait = {"scenario": "gait_walking", "controller": "pid", "rmse_deg": 20.0, "air_used_g": 9.0,
+                 "tick_mean_us": 5000.0, "tick_p99_us": 9000.0}
+    results = evaluate_targets(records() + [slow_gait])
+    assert all(r.passed for r in results), [r for r in results if not r.passed]
