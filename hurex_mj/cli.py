@@ -3,7 +3,7 @@
 | command | what it does |
 |---|---|
 | `hurex-mj run SCENARIO [--controller NAME] [--out DIR] [--duration S]` | one scenario (name or path) with one or all of its controllers: log (npz + csv), metrics.json, PNGs |
-| `hurex-mj paper [--out DIR] [--duration S] [--workers N]` | the paper set with both controllers, DIR/metrics.json and DIR/REPORT.md |
+| `hurex-mj paper [--out DIR] [--set paper/extended/all] [--scenario S ...] [--duration S] [--workers N] [--video [--video-size WxH] [--video-fps F]]` | the paper set, then the extended set (gait trainer, patient), with both controllers: DIR/metrics.json and DIR/REPORT.md, optionally a video per run |
 | `hurex-mj scenarios [FILE ...]` | list the shipped scenarios, or validate scenario files |
 | `hurex-mj params [--scenario S]` | the parameter table (nominal, or a scenario's plant) |
 | `hurex-mj demo [--out DIR]` | open loop: the twin under a fixed valve sequence, one PNG (no controller needed) |
@@ -11,7 +11,8 @@
 
 Exit status: 0 success; 2 bad input (scenario file, option value), with a one-line
 message naming the file, the key and the allowed range; 3 a physically impossible state
-(the message names the scenario, the controller and the time); 1 other failures.
+(the message names the scenario, the controller and the time); 1 other failures (e.g.
+`paper --video` where no OpenGL context can be made, reported before any run).
 
 New subcommands register in :data:`COMMANDS` (built-in: a parser builder and a handler)
 or :data:`DELEGATED` (a module with ``main(argv) -> int``, imported only when used).
@@ -31,6 +32,10 @@ from typing import Callable, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_IMPOSSIBLE = 0, 1, 2, 3
 PROG = "hurex-mj"
+
+
+class CommandFailed(RuntimeError):
+    """A handler's failure reported as one line, exit status 1 (e.g. no OpenGL for --video)."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,33 @@ def positive_seconds(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
     if not (0.0 < value <= 3600.0):
         raise argparse.ArgumentTypeError(f"{value:g} s is outside the allowed range (0, 3600] s")
+    return value
+
+
+def video_size(text: str) -> tuple[int, int]:
+    """'480x360' -> (480, 360): even width and height of at least 16 px (the upper bound,
+    the scene's offscreen buffer, is checked before the first run)."""
+    parts = text.lower().split("x")
+    try:
+        width, height = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT in pixels (e.g. 480x360)") from None
+    if width < 16 or height < 16:
+        raise argparse.ArgumentTypeError(f"{width}x{height} is outside the allowed range: at least 16x16 px")
+    if width % 2 or height % 2:
+        raise argparse.ArgumentTypeError(f"{width}x{height}: MP4 (H.264, yuv420p) needs an even width and height")
+    return width, height
+
+
+def video_fps(text: str) -> float:
+    from hurex_mj.video import MAX_FPS
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames per second") from None
+    if not (0.0 < value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"{value:g} is outside the allowed range (0, {MAX_FPS:g}] frames/s")
     return value
 
 
@@ -120,21 +152,56 @@ def _progress_bar() -> Callable[[float], None] | None:
 # ---------------------------------------------------------------------------------------------
 
 def _add_paper(parser: argparse.ArgumentParser) -> None:
+    from hurex_mj.experiments import SET_CHOICES, VIDEO_FPS, VIDEO_SIZE
+
     parser.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder (default: out/paper)")
+    parser.add_argument("--set", dest="set_name", choices=SET_CHOICES, default=None,
+                        help="paper: the paper's experiments (with the targets); extended: beyond the paper (step, "
+                             "chirp, gait trainer, patient); all: both, the paper set first (default)")
     parser.add_argument("--duration", type=positive_seconds, help="override every run's length, s (quick check)")
     parser.add_argument("--workers", type=worker_count, default=min(2, os.cpu_count() or 1),
                         help="worker processes (default: min(2, CPUs)); 1 runs in this process")
     parser.add_argument("--scenario", action="append", dest="scenarios", metavar="SCENARIO",
-                        help="run only this scenario (repeatable; default: the whole paper set)")
+                        help="run only this scenario (name or path; repeatable; default: every scenario of --set); "
+                             "with --set, it must belong to that set")
     parser.add_argument("--no-figures", action="store_true", help="skip every PNG figure")
+    parser.add_argument("--video", action="store_true",
+                        help="also render each run to <out>/<scenario>/<controller>/video.mp4 (each run is "
+                             "simulated once, while rendering; needs an OpenGL context: MUJOCO_GL=egl)")
+    parser.add_argument("--video-size", type=video_size, default=None, metavar="WxH",
+                        help=f"video size in pixels, even, up to 1280x720 (default {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]})")
+    parser.add_argument("--video-fps", type=video_fps, default=None, metavar="FPS",
+                        help=f"video frames per second, (0, 120] (default {VIDEO_FPS:g})")
+
+
+#: Fields of the video settings -> the `paper` option that sets them (for error messages).
+_VIDEO_OPTIONS = {"size": "--video-size", "fps": "--video-fps"}
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from hurex_mj.experiments import run_paper
+    from hurex_mj.experiments import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable, run_paper
     from hurex_mj.report import command_line
 
-    result = run_paper(args.out, duration=args.duration, workers=args.workers, scenarios=args.scenarios,
-                       figures=not args.no_figures, command=command_line(args.argv))
+    if not args.video and (args.video_size is not None or args.video_fps is not None):
+        raise ValueError("--video-size and --video-fps need --video")
+    video = (VideoSettings(size=args.video_size or VIDEO_SIZE, fps=args.video_fps or VIDEO_FPS)
+             if args.video else None)
+    try:
+        result = run_paper(args.out, duration=args.duration, workers=args.workers, scenarios=args.scenarios,
+                           figures=not args.no_figures, command=command_line(args.argv), sets=args.set_name,
+                           video=video)
+    except VideoUnavailable as exc:
+        hint = ("EGL needs libEGL with a Mesa or GPU driver" if os.environ.get("MUJOCO_GL") == "egl"
+                else "on a headless machine set MUJOCO_GL=egl")
+        raise CommandFailed(f"--video: {_one_line(exc)}; {hint}") from None
+    except ValueError as exc:
+        message = _one_line(exc)
+        field = message.split(" ", 1)[0]
+        if video is not None and field in _VIDEO_OPTIONS:
+            raise ValueError(f"{_VIDEO_OPTIONS[field]}: {message}") from None
+        if message.startswith("scenario ") and " is not in set " in message:
+            raise ValueError(f"--scenario / --set: {message}") from None
+        raise
     for failure in result.failures:
         print(f"{PROG}: {failure['scenario']} / {failure['controller']} failed: {failure['type']}: "
               f"{failure['message']}", file=sys.stderr)
@@ -305,6 +372,9 @@ def _dispatch(args: argparse.Namespace) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except CommandFailed as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILED
     if args.command in ("run", "paper"):
         print(f"{PROG} {args.command}: {time.perf_counter() - tic:.1f} s", file=sys.stderr)
     return status

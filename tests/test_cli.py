@@ -12,13 +12,15 @@ from pathlib import Path
 import pytest
 
 from hurex_mj import cli
-from hurex_mj.experiments import PAPER_CONTROLLERS, PAPER_SET
+from hurex_mj.experiments import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
 from hurex_mj.params import TwinParams
 from hurex_mj.scenario import shipped_scenarios
 from hurex_mj.twin import PhysicallyImpossibleState
 
 RECORD_KEYS = ("scenario", "controller", "rmse_deg", "max_abs_error_deg", "air_used_g", "air_used_nl",
-               "valve_reversals", "phase_lag_s", "peak_pressure_bar", "tick_mean_us")
+               "valve_reversals", "phase_lag_s", "peak_pressure_bar", "tick_mean_us", "set", "min_pressure_bar",
+               "duty_saturation_fraction", "pressure_at_supply_fraction", "pressure_at_atmosphere_fraction",
+               "peak_cable_force_n")
 RUN_FILES = ("log.npz", "log.csv", "metrics.json", "tracking.png", "error.png", "pressures.png", "forces.png",
              "duties.png")
 
@@ -58,7 +60,7 @@ def test_run_by_path_with_every_controller_and_a_comparison(tmp_path):
 
 def test_paper_on_a_tiny_horizon_writes_every_record_and_the_report(tmp_path):
     out = tmp_path / "paper"
-    result = hurex("paper", "--out", str(out), "--duration", "0.2")
+    result = hurex("paper", "--set", "paper", "--out", str(out), "--duration", "0.2")
     assert result.returncode == 0, result.stderr
     records = json.loads((out / "metrics.json").read_text())
     pairs = {(r["scenario"], r["controller"]) for r in records}
@@ -66,14 +68,177 @@ def test_paper_on_a_tiny_horizon_writes_every_record_and_the_report(tmp_path):
     for record in records:
         for key in RECORD_KEYS:
             assert key in record
+        assert record["set"] == "paper"
+        assert record["supply_pressure_bar"] == 6.0
     report = (out / "REPORT.md").read_text()
     for fragment in ("RMSE (deg) PID", "RMSE (deg) FF+PID", "## Targets", "| target | required | measured | result |",
                      "nominal_sine/comparison.png", "## Parameters", "`shank_mass`", "## Scenario files",
-                     "## Versions", "mujoco", "Duration override"):
+                     "## Versions", "mujoco", "Duration override", "## Paper set: pneumatic limits",
+                     "valve saturated (%) PID", "at supply (%) FF+PID", "saturation_paper.png"):
         assert fragment in report, fragment
+    assert "## Beyond the paper" not in report
     for entry in PAPER_SET:
         assert (out / entry.scenario / "comparison.png").is_file()
+    assert (out / "saturation_paper.png").is_file()
     assert f"[{len(records)}/{len(records)}]" in result.stderr  # progress, one line per run
+    assert not list(out.rglob(".tmp-*"))
+
+
+def test_paper_extended_set_has_its_own_section(tmp_path):
+    out = tmp_path / "paper"
+    result = hurex("paper", "--set", "extended", "--out", str(out), "--duration", "0.3", "--no-figures")
+    assert result.returncode == 0, result.stderr
+    records = json.loads((out / "metrics.json").read_text())
+    assert {(r["scenario"], r["controller"]) for r in records} == {(s, c) for s in EXTENDED_SET
+                                                                   for c in PAPER_CONTROLLERS}
+    for record in records:
+        for key in RECORD_KEYS:
+            assert key in record
+        assert record["set"] == "extended"
+        assert 0.0 <= record["duty_saturation_fraction"] <= 1.0
+    report = (out / "REPORT.md").read_text()
+    for fragment in ("## Beyond the paper: gait trainer and patient", "Spasticity effect on RMSE", "`gait_spastic`",
+                     "`gait_walking`: the valves are saturated", "valve saturated (%) FF+PID"):
+        assert fragment in report, fragment
+    assert "## Targets" not in report  # the targets concern only the paper set
+    walking = {r["controller"]: r for r in records if r["scenario"] == "gait_walking"}
+    assert all(r["duty_saturation_fraction"] > 0.05 for r in walking.values())  # walking is too fast for the valves
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--set", "gait"], ["--set", "invalid choice", "'gait'", "paper", "extended", "all"]),
+    (["--set", "paper", "--scenario", "gait_walking"], ["--scenario", "--set", "gait_walking", "'paper'",
+                                                         "nominal_sine"]),
+    (["--video-size", "480x360"], ["--video-size", "--video"]),
+    (["--video", "--video-size", "481x360"], ["--video-size", "481x360", "even"]),
+    (["--video", "--video-size", "big"], ["--video-size", "WIDTHxHEIGHT"]),
+    (["--video", "--video-size", "2000x360"], ["--video-size", "2000x360", "1280x720"]),
+    (["--video", "--video-fps", "500"], ["--video-fps", "500", "(0, 120] frames/s"]),
+])
+def test_paper_option_errors_name_the_option_and_the_allowed_values(tmp_path, capsys, argv, fragments):
+    out = tmp_path / "out"
+    try:
+        status = cli.main(["paper", "--out", str(out), "--duration", "0.1", *argv])
+    except SystemExit as exc:  # argparse
+        status = exc.code
+    err = capsys.readouterr().err
+    assert status == cli.EXIT_BAD_INPUT
+    assert err.strip().splitlines()[-1].startswith("hurex-mj")
+    for fragment in fragments:
+        assert fragment in err, fragment
+    assert not out.exists()  # nothing ran
+
+
+def test_paper_video_without_gl_fails_before_any_run(tmp_path, monkeypatch, capsys):
+    from hurex_mj import video
+
+    monkeypatch.setattr(video, "gl_available", lambda: (False, "cannot create an OpenGL context (MUJOCO_GL=egl): "
+                                                               "EGLError: no display"))
+    out = tmp_path / "out"
+    status = cli.main(["paper", "--video", "--out", str(out), "--duration", "0.1", "--scenario", "nominal_sine"])
+    err = capsys.readouterr().err.strip()
+    assert status == cli.EXIT_FAILED
+    assert len(err.splitlines()) == 1
+    assert err.startswith("hurex-mj: error: --video:") and "OpenGL context" in err and "MUJOCO_GL" in err
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def gl():
+    from hurex_mj import video
+
+    ok, why = video.gl_available()
+    if not ok:
+        pytest.skip(f"no OpenGL context for the video tests: {why}")
+    return True
+
+
+def mp4_frames(path: Path) -> tuple[int, tuple[int, int]]:
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    return sum(1 for _ in reader), tuple(meta["size"])
+
+
+def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path):
+    from hurex_mj.video import expected_frames
+
+    out = tmp_path / "paper"
+    result = hurex("paper", "--video", "--duration", "0.5", "--scenario", "nominal_sine", "--out", str(out),
+                   "--workers", "2")
+    assert result.returncode == 0, result.stderr
+    records = {r["controller"]: r for r in json.loads((out / "metrics.json").read_text())}
+    report = (out / "REPORT.md").read_text()
+    assert "## Videos" in report
+    for controller in PAPER_CONTROLLERS:
+        path = out / "nominal_sine" / controller / "video.mp4"
+        frames, size = mp4_frames(path)
+        assert frames == expected_frames(0.5, 25.0) == records[controller]["video_frames"]
+        assert size == (480, 360) and records[controller]["video_size"] == "480x360"
+        assert records[controller]["duration_s"] == pytest.approx(0.5)
+        assert f"](nominal_sine/{controller}/video.mp4)" in report
+        assert f"| {frames} | 25 | 480x360 |" in report
+        assert records[controller]["video_render_fps"] > 0
+    assert not list(out.rglob(".tmp-*"))
+
+
+def test_paper_video_options_and_the_run_is_the_recorded_one(gl, tmp_path, monkeypatch):
+    """--video-size/--video-fps are honoured, and the metrics come from the recorded run: one simulation per run."""
+    import hurex_mj.runner
+    from hurex_mj.runner import RunLog
+    from hurex_mj.video import expected_frames
+
+    real_run, calls = hurex_mj.runner.run, []
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs.get("on_tick") is not None)
+        return real_run(*args, **kwargs)
+
+    monkeypatch.setattr(hurex_mj.runner, "run", counted)
+    out = tmp_path / "paper"
+    status = cli.main(["paper", "--video", "--video-size", "160x120", "--video-fps", "10", "--duration", "0.5",
+                       "--scenario", "torque_disturbance", "--out", str(out), "--workers", "1", "--no-figures"])
+    assert status == 0
+    assert calls == [True, True]  # one run per controller, each the recorded one
+    for controller in PAPER_CONTROLLERS:
+        frames, size = mp4_frames(out / "torque_disturbance" / controller / "video.mp4")
+        assert frames == expected_frames(0.5, 10.0) and size == (160, 120)
+        log = RunLog.load_npz(out / "torque_disturbance" / controller / "log.npz")
+        assert log.time[-1] == pytest.approx(0.5)
+
+
+def test_paper_video_impossible_state_keeps_the_partial_video_and_exits_3(gl, tmp_path, monkeypatch, capsys):
+    import hurex_mj.runner
+
+    real_run = hurex_mj.runner.run
+
+    def breaks(twin, controller, *args, on_tick=None, **kwargs):
+        def tick(tw, ref):
+            if on_tick is not None:
+                on_tick(tw, ref)
+            if tw.time >= 0.3 and twin.params.shank_mass > 5.0:
+                raise PhysicallyImpossibleState(f"contraction out of range at t = {tw.time:.4f} s")
+        return real_run(twin, controller, *args, on_tick=tick, **kwargs)
+
+    monkeypatch.setattr(hurex_mj.runner, "run", breaks)
+    out = tmp_path / "paper"
+    status = cli.main(["paper", "--video", "--video-size", "160x120", "--duration", "0.5", "--workers", "1",
+                       "--no-figures", "--scenario", "nominal_sine", "--scenario", "shank_mass_plus50",
+                       "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == cli.EXIT_IMPOSSIBLE
+    failures = json.loads((out / "failures.json").read_text())
+    assert {(f["scenario"], f["controller"]) for f in failures} == {("shank_mass_plus50", c) for c in PAPER_CONTROLLERS}
+    for f in failures:
+        assert "shank_mass_plus50" in f["message"] and f"'{f['controller']}'" in f["message"] and "t = " in f["message"]
+        assert "video_partial.mp4" in f["message"]
+        assert (out / "shank_mass_plus50" / f["controller"] / "video_partial.mp4").stat().st_size > 0
+        assert not (out / "shank_mass_plus50" / f["controller"] / "video.mp4").exists()
+    assert {r["scenario"] for r in json.loads((out / "metrics.json").read_text())} == {"nominal_sine"}
+    assert (out / "nominal_sine" / "pid" / "video.mp4").is_file()
+    assert "shank_mass_plus50" in err and "## Failed runs" in (out / "REPORT.md").read_text()
+    assert not list(out.rglob(".tmp-*"))
 
 
 BAD_FILES = [
@@ -199,7 +364,7 @@ def test_full_paper_set_meets_the_targets(tmp_path):
     from hurex_mj.experiments import evaluate_targets
 
     out = tmp_path / "paper"
-    result = hurex("paper", "--out", str(out))
+    result = hurex("paper", "--set", "paper", "--out", str(out))
     assert result.returncode == 0, result.stderr
     records = json.loads((out / "metrics.json").read_text())
     failed = [r for r in evaluate_targets(records) if not r.passed]
