@@ -10,7 +10,7 @@ DEPS_STAMP := $(VENV)/.deps-stamp
 OUT ?= out/paper
 export MUJOCO_GL ?= egl
 
-.PHONY: paper test test-fast bench video-demo install clean
+.PHONY: paper paper-video test test-fast bench video-demo install clean
 
 $(DEPS_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ install: $(DEPS_STAMP)
 
 paper: install
 	$(BIN)/hurex-mj paper --out $(OUT)
+
+# The paper set again, with a video per scenario and controller (about 5 minutes).
+paper-video: install
+	$(BIN)/hurex-mj paper --set paper --video --out $(OUT)-video
 
 test: install
 	$(BIN)/pytest
