@@ -68,7 +68,7 @@ class KneePhysics(mjcf.Physics):
 
     def cable_tensions(self) -> np.ndarray:
         """Cable tensions (flexor, extensor), N >= 0."""
-        return -np.asarray(self.named.data.actuator_force[["flexor_pma", "extensor_pma"]])
+        return 0.0 - np.asarray(self.named.data.actuator_force[["flexor_pma", "extensor_pma"]])
 
     def pressures_pa(self) -> np.ndarray:
         """PMA pressures (flexor, extensor), Pa absolute."""
@@ -216,7 +216,8 @@ class KneeTwin:
 
     @property
     def cable_forces(self) -> np.ndarray:
-        return -np.array([self.data.actuator_force[a] for a in self.indices.pma_actuators])
+        # "0.0 - f" rather than "-f": a slack cable reads 0.0, not -0.0.
+        return 0.0 - np.array([self.data.actuator_force[a] for a in self.indices.pma_actuators])
 
     @property
     def contractions(self) -> np.ndarray:
