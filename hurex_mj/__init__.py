@@ -8,17 +8,10 @@ package does nothing but define names.
 from __future__ import annotations
 
 from importlib import import_module
-from pathlib import Path
 from typing import Any
 
 __version__ = "0.1.0"
 
-# In a source checkout (python run from the repository root shadows the installed
-# package) the top-level controllers/ folder is this package's `controllers` subpackage,
-# as pyproject.toml maps it for installs. An installed package has no such sibling.
-_CHECKOUT_ROOT = Path(__file__).resolve().parent.parent
-if (_CHECKOUT_ROOT / "pyproject.toml").is_file() and (_CHECKOUT_ROOT / "controllers" / "base.py").is_file():
-    __path__.append(str(_CHECKOUT_ROOT))  # noqa: F821 - the package's own __path__
 
 _LAZY = {
     "KneeTwin": "hurex_mj.twin",
