@@ -76,9 +76,15 @@ class PneumaticCallbacks:
         self._choked, self._unchoked = kernel.flow_coefficients(self._gamma, self._r_gas, self._temp)
         self._kp = HIP_DRIVE_BANDWIDTH ** 2
         self._kv = 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH
-        #: Number of control-callback calls for this model: one per mj_step. The twin
-        #: compares it with the simulated time to detect steps taken without callbacks.
-        self.step_count = 0
+        #: Step bookkeeping: the control callback runs at the start of every mj_step (and of
+        #: every mj_forward). ``steps_seen`` is the number of consecutive timesteps, from
+        #: ``time_origin``, at whose start it ran; ``step_missed`` is set when it first runs
+        #: at a later timestep than the next expected one, i.e. some step went without the
+        #: callbacks. The twin compares both with the simulated time.
+        self.time_origin = 0.0
+        self.steps_seen = 0
+        self.step_missed = False
+        self._dt = float(params.timestep)
         self._previous: dict[str, Callable | None] = {}
         self._depth = 0
 
@@ -163,7 +169,11 @@ class PneumaticCallbacks:
             if previous is not None:
                 previous(m, d)
             return
-        self.step_count += 1
+        step = int(round((d.time - self.time_origin) / self._dt))
+        if step == self.steps_seen:
+            self.steps_seen += 1
+        elif step > self.steps_seen:
+            self.step_missed = True
         idx = self._idx
         t = d.time
         knee, knee_vel = d.qpos[idx.knee_qpos], d.qvel[idx.knee_dof]
@@ -172,6 +182,12 @@ class PneumaticCallbacks:
             knee_torque += load.torque(t, knee, knee_vel)
         d.qfrc_applied[idx.knee_dof] = knee_torque
         d.ctrl[idx.hip_actuator] = self._hip_torque(d, knee_torque)
+
+    def restart_step_count(self, time: float, steps: int = 0) -> None:
+        """Step bookkeeping restarts: `steps` timesteps since `time` are accounted for."""
+        self.time_origin = time
+        self.steps_seen = steps
+        self.step_missed = False
 
     def _hip_torque(self, d: mujoco.MjData, knee_torque: float) -> float:
         """Torque that gives the hip the commanded acceleration, N m.

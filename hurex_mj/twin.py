@@ -38,6 +38,8 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from hurex_mj import pma
+from hurex_mj import pneumatic_kernel as kernel
 from hurex_mj.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.model import build_mjcf, resolve_indices
 from hurex_mj.params import TwinParams, check_names
@@ -133,8 +135,8 @@ class KneeTwin:
             self.data.act[adr + 2] = pressures[k] * PA_PER_BAR + p.atmosphere_pa
         with self._callbacks.installed():
             mujoco.mj_forward(self.model, self.data)
-        self._callbacks.step_count = 0
         self._time_at_reset = self.data.time
+        self._callbacks.restart_step_count(self._time_at_reset)
         rng = np.random.default_rng(self._seed if seed is None else seed)
         self._sensors.reset(self.truth(), rng)
         return self.measure()
@@ -181,7 +183,7 @@ class KneeTwin:
             except Exception:
                 # A callback raised mid-step (e.g. a knee load): keep the step counter
                 # consistent with the time so the twin stays usable after the error.
-                self._callbacks.step_count = self._steps_since_reset()
+                self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
                 raise
         self._check_physical()
 
@@ -216,13 +218,25 @@ class KneeTwin:
 
     @property
     def cable_forces(self) -> np.ndarray:
-        # "0.0 - f" rather than "-f": a slack cable reads 0.0, not -0.0.
-        return 0.0 - np.array([self.data.actuator_force[a] for a in self.indices.pma_actuators])
+        """Cable tensions, N: the inverse of eq 10 at the current pressures and contractions.
+
+        The same law the actuator callbacks apply, evaluated from the state rather than read
+        from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
+        callbacks (which would leave MuJoCo's default gain 1 in ``actuator_force``).
+        """
+        return np.asarray(kernel.force_n(self.contractions * (100.0 / PMA_REST_LENGTH_M), self.pressures_bar))
 
     @property
     def contractions(self) -> np.ndarray:
-        lengths = np.array([self.data.actuator_length[a] for a in self.indices.pma_actuators])
-        return self.params.contraction_at_zero_angle - lengths
+        """PMA contractions, m, eq 14 at the current knee angle.
+
+        From qpos rather than ``actuator_length``: after ``mj_step`` the latter still
+        holds the lengths at the start of the step (MuJoCo computes them before it
+        integrates), one timestep behind the pressures in ``act``.
+        """
+        p = self.params
+        return pma.contraction_from_knee(self.knee, initial_contraction=p.initial_contraction,
+                                         pulley_radius=p.pulley_radius)
 
     @property
     def duties(self) -> np.ndarray:
@@ -273,11 +287,12 @@ class KneeTwin:
 
     def _check_integrity(self) -> None:
         steps = self._steps_since_reset()
-        if steps != self._callbacks.step_count:
+        if self._callbacks.step_missed or self._callbacks.steps_seen < steps:
+            missing = max(steps - self._callbacks.steps_seen, 1)
             raise RuntimeError(
-                f"the twin's model was stepped {steps - self._callbacks.step_count} time(s) without its "
-                "pneumatic callbacks (MuJoCo would silently use gain 1, bias 0, act_dot 0); step through "
-                "twin.step(), or call mujoco.mj_step inside `with twin.callbacks():`")
+                f"the twin's model was stepped (at least {missing} time(s)) without its pneumatic callbacks "
+                "(MuJoCo would silently use gain 1, bias 0, act_dot 0); step through twin.step(), or call "
+                "mujoco.mj_step inside `with twin.callbacks():`")
 
     def _check_physical(self) -> None:
         """Raise PhysicallyImpossibleState if the state left what the device can do.
@@ -288,13 +303,13 @@ class KneeTwin:
         margin_pa = self.params.overpressure_margin_bar * PA_PER_BAR
         p_max = self.params.supply_pa + margin_pa
         lo, hi = CONTRACTION_BOUNDS_M
-        ref = self.params.contraction_at_zero_angle
+        contractions = self.contractions
         for k, adr in enumerate(idx.pma_act_adr):
             pressure = d.act[adr + 2]
             if not 0.0 < pressure <= p_max:  # also false for NaN
                 self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
                                        f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
-            contraction = ref - d.actuator_length[idx.pma_actuators[k]]
+            contraction = contractions[k]
             if not lo <= contraction <= hi:
                 self._raise_impossible(f"PMA {k} contraction {contraction!r} m is outside [{lo}, {hi}] m (0-25 %)")
             if d.actuator_force[idx.pma_actuators[k]] > 0.0:

@@ -2,6 +2,8 @@
 
 import math
 
+import mujoco
+
 import numpy as np
 import pytest
 
@@ -252,3 +254,34 @@ def test_sensor_spec_rejects_negative_values():
         ChannelSpec(noise_std=-0.1)
     with pytest.raises(ValueError, match="delay"):
         ChannelSpec(delay=math.nan)
+
+
+def test_mj_forward_inside_the_callbacks_block_is_not_a_missed_step():
+    """mj_forward runs the control callback without advancing time; it must not be taken
+    for a step, and raw steps inside the block count as proper steps."""
+    twin = hurex_mj.KneeTwin()
+    twin.reset(knee=0.2, pressures_bar=(3.0, 2.0))
+    with twin.callbacks():
+        mujoco.mj_forward(twin.model, twin.data)
+        mujoco.mj_step(twin.model, twin.data)
+        mujoco.mj_forward(twin.model, twin.data)
+    twin.step((0.1, 0.1), 0.01)          # no RuntimeError
+    assert twin.time == pytest.approx(0.011)
+
+
+def test_ground_truth_survives_a_raw_forward_without_callbacks():
+    """An mj_forward outside the block leaves MuJoCo's default gain in actuator_force; the
+    twin's cable forces come from the state (eq 10 inverted by hand here) and stay right."""
+    twin = hurex_mj.KneeTwin()
+    twin.reset(knee=0.2, pressures_bar=(3.0, 2.0))
+    twin.step((0.0, 0.0), 0.01)
+    mujoco.mj_forward(twin.model, twin.data)
+    assert np.all(twin.data.actuator_force[:2] == 0.0)       # the silent default MuJoCo applied
+    theta = twin.knee
+    for k, sign in enumerate((1.0, -1.0)):
+        c = (0.015 + 0.02 * (math.pi / 4 + sign * theta)) / 0.3 * 100.0
+        p = twin.pressures_bar[k]
+        offset = 0.025 + 0.2181 * c - 0.01748 * c**2 + 0.000533 * c**3
+        slope = 0.001016 - 4.796e-05 * c + 7.474e-06 * c**2
+        assert twin.cable_forces[k] == pytest.approx(max((p - offset) / slope, 0.0), rel=1e-9)
+    assert np.all(twin.cable_forces > 100.0)
