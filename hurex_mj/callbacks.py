@@ -10,7 +10,8 @@ Per PMA actuator (state ``act = [air from supply kg, air to exhaust kg, pressure
 
 ``mjcb_control`` writes the hip drive torque that makes the hip follow the prescribed
 theta_h(t) (computed torque plus a stiff PD on the residual), and the external knee
-torques (patient, disturbances) into ``qfrc_applied``.
+torques (patient, disturbances) into ``qfrc_applied`` of the knee dof, which it owns:
+a value written there by hand is overwritten; add knee torques as ``knee_loads``.
 
 Callbacks are process-wide C globals. They are installed only after compiling (MuJoCo
 #1014: compiling with a Python callback installed fails), only for the duration of a

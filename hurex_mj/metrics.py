@@ -4,15 +4,18 @@ Conventions (stated once, used everywhere):
 
 - Tracking error is ``knee - reference`` on the twin's **true** knee angle (ground truth),
   never on the (possibly noisy) measurement the controller saw.
-- Every metric covers the **whole run**, from t = 0; the runner starts at rest on the
-  reference (knee at the reference's initial angle, pressures holding it statically), so
-  there is no transient to discard. ``start`` (s) restricts the window when wanted.
+- Every metric covers the **whole run**, from t = 0. The runner starts at rest at the
+  reference's initial angle (pressures holding it statically); a reference that starts
+  moving (the sine starts at 0.055 rad/s) therefore begins with a start-up transient,
+  which is included. `rmse_second_half_deg` reports the same error without it.
+  ``start`` (s) restricts the window of the other functions when wanted.
 - The last row of a log is the final state (no controller call): it counts for the
   tracking error, not for the compute time.
 
 | metric (key of :func:`compute_metrics`) | unit | definition |
 |---|---|---|
 | `rmse_deg` | degree | root mean square of the tracking error |
+| `rmse_second_half_deg` | degree | the same over the second half of the run (after the start-up transient) |
 | `max_abs_error_deg` | degree | largest absolute tracking error |
 | `mean_error_deg` | degree | mean tracking error (bias) |
 | `phase_lag_s` | s | time shift that best aligns the knee with the reference (least squares); + = the knee lags; NaN for a constant reference |
@@ -221,6 +224,7 @@ def compute_metrics(log: RunLog, supply_pressure_bar: float | None = None, **lab
     record.update({
         "duration_s": float(log.time[-1] - log.time[0]),
         "rmse_deg": rmse_deg(log),
+        "rmse_second_half_deg": rmse_deg(log, start=float(log.time[0] + 0.5 * (log.time[-1] - log.time[0]))),
         "max_abs_error_deg": max_abs_error_deg(log),
         "mean_error_deg": mean_error_deg(log),
         "phase_lag_s": phase_lag_s(log),

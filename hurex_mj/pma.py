@@ -33,7 +33,7 @@ _NOMINAL = TwinParams()
 def pressure_from_force(contraction_pct: ArrayLike, force_n: ArrayLike) -> np.ndarray:
     """Eq 10: gauge pressure in bar needed to hold `force_n` N at `contraction_pct` %.
 
-    About 5.9 bar for 5,881 N at 0 % (Festo's datasheet: 6,000 N at 6 bar).
+    6 bar at 0 % holds about 5,881 N (Festo's datasheet: 6,000 N at 6 bar).
     """
     return np.asarray(kernel.pressure_bar(np.asarray(contraction_pct, float), np.asarray(force_n, float)))
 

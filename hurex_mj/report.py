@@ -44,7 +44,8 @@ def _by(records: Sequence[dict[str, Any]]) -> dict[tuple[str, str], dict[str, An
 
 #: Columns of the side-by-side tables: (record key, header, digits[, scale]); fractions
 #: are shown in % (scale 100).
-TRACKING_COLUMNS = (("rmse_deg", "RMSE (deg)", 4), ("max_abs_error_deg", "max error (deg)", 4),
+TRACKING_COLUMNS = (("rmse_deg", "RMSE (deg)", 4), ("rmse_second_half_deg", "RMSE 2nd half (deg)", 5),
+                    ("max_abs_error_deg", "max error (deg)", 4),
                     ("phase_lag_s", "phase lag (s)", 4))
 EFFORT_COLUMNS = (("air_used_g", "air (g)", 3), ("air_used_nl", "air (NL)", 2), ("valve_reversals", "valve reversals", 0),
                   ("peak_pressure_bar", "peak pressure (bar)", 2), ("tick_mean_us", "tick mean (us)", 1),
@@ -304,8 +305,9 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         f"{len(result.records)} runs ({len(result.failures)} failed): {len(paper)} paper-set and {len(extended)} "
         f"extended-set scenarios x {len(controllers)} controllers.  \n{horizon}{video_line}",
         "Metrics (see `hurex_mj/metrics.py`): tracking error is the twin's **true** knee angle minus the reference "
-        "(never the noisy measurement), over the **whole run**: every run starts at rest on the reference, so no "
-        "transient is discarded. Air is what the supply delivered (net of back-flow), in grams and normal litres "
+        "(never the noisy measurement), over the **whole run**: every run starts at rest at the reference's "
+        "initial angle, and the start-up transient (the sine starts moving at 0.055 rad/s) is included, not "
+        "discarded; *RMSE 2nd half* is the same error over the second half of the run, after it. Air is what the supply delivered (net of back-flow), in grams and normal litres "
         f"(DIN 1343). Valve reversals count fill/exhaust sign changes of each duty outside a {REVERSAL_DEADBAND:g} "
         "dead band (summed over both valves). "
         "Phase lag is the least-squares time shift of the knee behind the reference. The controller tick is the "

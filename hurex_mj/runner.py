@@ -21,6 +21,10 @@ from hurex_mj.twin import KneeTwin
 from hurex_mj.controllers.base import Controller, ReferenceSample
 
 
+#: Mean cable tension of the initial state when the controller declares none, N.
+DEFAULT_MEAN_FORCE_N = 300.0
+
+
 class Reference(Protocol):
     def sample(self, t: float) -> ReferenceSample:
         """The desired knee (and the prescribed hip) motion at time t s."""
@@ -90,12 +94,13 @@ class RunLog:
 
 
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
-        initial_mean_force: float = 400.0,
+        initial_mean_force: float | None = None,
         progress: Callable[[float], None] | None = None,
         on_tick: Callable[[KneeTwin, ReferenceSample], None] | None = None) -> RunLog:
     """Run `controller` on `twin` tracking `reference` for `duration` s from rest on the reference.
 
-    `initial_mean_force` (N) is the mean cable tension of the initial static state.
+    `initial_mean_force` (N) is the mean cable tension of the initial static state
+    (default: the controller's ``cocontraction_force``, else 300 N).
     `progress`, if given, is called with the fraction done about every 1 % of the run.
     `on_tick`, if given, is called at every tick (including the final state) with the twin
     and the reference sample, after the tick's log row (the video recorder uses it).
@@ -104,6 +109,8 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     n_ticks = int(round(duration / ts))
     if n_ticks < 1:
         raise ValueError(f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
+    if initial_mean_force is None:
+        initial_mean_force = float(getattr(controller, "cocontraction_force", DEFAULT_MEAN_FORCE_N))
     start = reference.sample(0.0)
     pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0],
                                       initial_mean_force)

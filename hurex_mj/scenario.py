@@ -64,6 +64,10 @@ from hurex_mj.sensors import ChannelSpec, SensorSpec
 from hurex_mj.units import rad
 from hurex_mj.validation import range_text
 
+#: Mean cable tension of the initial state when the controller declares none, N
+#: (the same default as hurex_mj.runner.DEFAULT_MEAN_FORCE_N, without importing MuJoCo).
+DEFAULT_MEAN_FORCE_N = 300.0
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on 3.10 only
@@ -663,7 +667,7 @@ def build(scenario: Scenario, controller_name: str, *, duration: float | None = 
                     knee_loads=scenario.disturbances, seed=scenario.run.seed)
     mean_force = scenario.run.initial_mean_force_n
     if mean_force is None:
-        mean_force = float(getattr(controller, "cocontraction_force", 400.0))
+        mean_force = float(getattr(controller, "cocontraction_force", DEFAULT_MEAN_FORCE_N))
     return Setup(scenario, controller_name, twin, controller, reference,
                  run_duration(scenario, reference, duration), float(mean_force))
 

@@ -5,8 +5,7 @@ A :class:`FrameRenderer` owns a ``mujoco.Renderer`` for one twin and makes frame
 :func:`record_run` runs the closed loop (as :func:`hurex_mj.runner.run` does) and records
 it; :func:`record_scenario` does so for a scenario and controller by name; :func:`main` is
 the ``hurex-mj video`` subcommand. Rendering is headless:
-``MUJOCO_GL=egl`` works on CPU-only machines (Mesa llvmpipe); this module sets it as the
-default when nothing else chose a backend before MuJoCo was imported.
+``MUJOCO_GL=egl`` works on CPU-only machines (Mesa llvmpipe).
 
 What a frame shows (a viewer should understand the run without the plots):
 
@@ -1025,7 +1024,7 @@ def reference_curve(reference, duration: float, points: int = 600) -> tuple[np.n
 
 def record_run(twin, controller, reference, duration: float, out_path: Path | str, *, fps: float = 30.0,
                camera: str = "side", size: tuple[int, int] = DEFAULT_SIZE, quality: str = "fast",
-               labels: Mapping[str, str] | None = None, initial_mean_force: float = 400.0,
+               labels: Mapping[str, str] | None = None, initial_mean_force: float | None = None,
                overlay: bool = True, fallback: bool = True,
                progress: Callable[[float], None] | None = None) -> VideoInfo:
     """Run `controller` on `twin` tracking `reference` for `duration` s (as

@@ -223,3 +223,13 @@ def test_targets_ignore_records_outside_the_paper_set():
                  "tick_mean_us": 5000.0, "tick_p99_us": 9000.0}
     results = evaluate_targets(records() + [slow_gait])
     assert all(r.passed for r in results), [r for r in results if not r.passed]
+
+
+def test_second_half_rmse_leaves_out_the_start_up_transient():
+    """A 2 deg error in the first half only: whole-run RMSE sqrt(2), second half 0."""
+    n = 1001                                       # t = 0 .. 10 s, midpoint at row 500
+    reference = np.zeros(n)
+    knee = np.where(np.arange(n) < 500, math.radians(2.0), 0.0)
+    record = metrics.compute_metrics(make_log(knee, reference))
+    assert record["rmse_deg"] == pytest.approx(math.sqrt(4.0 * 500 / n))
+    assert record["rmse_second_half_deg"] == 0.0

@@ -514,7 +514,7 @@ def test_thigh_swing_moves_passive_shank(record_property):
           f"max error {err:.4f} deg")
     record_property("thigh_swing_err_deg", err)
     assert np.degrees(np.ptp(sol.y[0])) > 5.0       # the shank really swings
-    assert err < 0.5
+    assert err < 0.05
 # ---------------------------------------------------------------- callback isolation
 FOREIGN_USER_XML = """
 <mujoco model="foreign_user">
