@@ -358,6 +358,20 @@ def select_scenarios(sets: str | None = None, scenarios: Sequence[str] | None = 
     return list(scenarios)
 
 
+def earlier_records(path: Path, rerun: set[tuple[str, str]]) -> list[dict[str, Any]]:
+    """Records of an earlier metrics.json in the same folder that this run does not redo,
+    so running a subset into a folder keeps the other results (their run folders stay too).
+    An unreadable file is left out of the merge (and overwritten), not an error."""
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    if not isinstance(previous, list):
+        return []
+    return [r for r in previous if isinstance(r, dict)
+            and (r.get("scenario"), r.get("controller")) not in rerun]
+
+
 def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: int = 1,
               scenarios: Sequence[str] | None = None, controllers: Sequence[str] = PAPER_CONTROLLERS,
               figures: bool = True, command: str = "", stream: TextIO | None = sys.stderr,
@@ -386,6 +400,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
         os.environ.setdefault("MUJOCO_GL", "egl")  # inherited by the spawned workers
         check_video(video)
     jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video)
+    earlier = earlier_records(out_dir / "metrics.json", {(s.name, c) for s in loaded for c in controllers})
     result = PaperResult(out_dir, sets=set_names, video=video)
     started = time.time()
     tic = time.perf_counter()
@@ -396,7 +411,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     for k, outcome in enumerate(_outcomes(jobs, workers), start=1):
         _collect(result, outcome, [s.name for s in loaded], controllers)
         _say(stream, f"[{k}/{len(jobs)}] {_summary(outcome)} (total {time.perf_counter() - tic:.1f} s)")
-        write_json(out_dir / "metrics.json", [json_safe(r) for r in result.records])
+        write_json(out_dir / "metrics.json", earlier + [json_safe(r) for r in result.records])
         write_json(out_dir / "failures.json", result.failures)
     if figures:
         report.write_comparisons(out_dir, loaded, controllers, result.records)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from hurex_mj import report
@@ -125,3 +127,21 @@ def test_report_of_the_extended_set_alone(tmp_path):
     text = report.render_report(tmp_path, scenarios, PAPER_CONTROLLERS, synthetic_result(tmp_path, names))
     assert "## Beyond the paper" in text and "## Targets" not in text
     assert "Not run (`--set extended`)" in text
+
+
+def test_a_subset_run_keeps_the_other_records_of_the_folder(tmp_path):
+    """Running one scenario into a folder that holds another's results keeps both in
+    metrics.json (the issue: bad input or a later run loses no results already written)."""
+    from hurex_mj.experiments import run_paper
+
+    run_paper(tmp_path, duration=0.2, scenarios=["nominal_sine"], figures=False, stream=None)
+    run_paper(tmp_path, duration=0.2, scenarios=["friction_plus50"], figures=False, stream=None)
+    records = json.loads((tmp_path / "metrics.json").read_text())
+    assert sorted({(r["scenario"], r["controller"]) for r in records}) == [
+        ("friction_plus50", "ff_pid"), ("friction_plus50", "pid"),
+        ("nominal_sine", "ff_pid"), ("nominal_sine", "pid")]
+    run_paper(tmp_path, duration=0.3, scenarios=["nominal_sine"], figures=False, stream=None)
+    records = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(records) == 4                       # rerun replaces, never duplicates
+    nominal = [r for r in records if r["scenario"] == "nominal_sine"]
+    assert all(r["duration_s"] == pytest.approx(0.3) for r in nominal)
