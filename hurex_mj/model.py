@@ -127,14 +127,4 @@ def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return dense
 
 
-def contraction_reference(params: TwinParams) -> float:
-    """Contraction plus cable length, m: contraction_i = this - tendon_length_i (eq 14).
-
-    Each cable's length is ``coef * theta_k`` with coef = -r (flexor) or +r (extensor),
-    so x_i + r (pi/4 +- theta_k) = (x_i + r pi/4) - length.
-    """
-    return params.contraction_at_zero_angle
-
-
-__all__ = ["build_mjcf", "compile_model", "resolve_indices", "KneeIndices", "mass_matrix",
-           "contraction_reference"]
+__all__ = ["build_mjcf", "compile_model", "resolve_indices", "KneeIndices", "mass_matrix"]

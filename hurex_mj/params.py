@@ -59,6 +59,7 @@ class TwinParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             _check_field(f.name, getattr(self, f.name), f.metadata)
+            object.__setattr__(self, f.name, float(getattr(self, f.name)))  # numpy scalars -> float
         limit_max = self.zero_contraction_angle
         if self.knee_limit >= limit_max:
             raise ValueError(

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 from typing import Iterator, Sequence
 
 import mujoco
@@ -161,11 +162,13 @@ class KneeTwin:
         if len(duties) != 2:
             raise ValueError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):
-            if not math.isfinite(u):
-                raise ValueError(f"valves[{k}] = {u!r} is not finite; duties are in [-1, 1]")
+            if isinstance(u, bool) or not isinstance(u, numbers.Real) or not math.isfinite(u):
+                raise ValueError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
+                                 "(values outside are clipped)")
         dt = self.params.timestep
-        if duration is not None and not (math.isfinite(duration) and duration >= 0.5 * dt):
-            raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s")
+        if duration is not None and not (math.isfinite(duration) and duration >= dt * (1.0 - 1e-9)):
+            raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s "
+                             f"(rounded to whole timesteps of {dt:g} s)")
         n = 1 if duration is None else max(1, int(round(duration / dt)))
         self._check_integrity()
         for k, act_id in enumerate(self.indices.pma_actuators):
@@ -328,4 +331,4 @@ class KneeTwin:
 
 
 def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:
-    check_number(name, value if not isinstance(value, np.floating) else float(value), low, high, unit)
+    check_number(name, value, low, high, unit)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 
@@ -20,7 +21,7 @@ def check_number(name: str, value: Any, low: float = -math.inf, high: float = ma
     `name`, the value, the allowed range and the unit."""
     allowed = range_text(low, high, unit, low_open=low_open, high_open=high_open)
     shown_unit = f" {unit}" if unit else ""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numpy scalars are Real
         raise ValueError(f"{name} must be a number in {allowed}, got {value!r}")
     if not math.isfinite(value):
         raise ValueError(f"{name} = {value!r}{shown_unit} is outside the allowed range {allowed}")
