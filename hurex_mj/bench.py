@@ -11,6 +11,9 @@ Cases (each steps 10 ms chunks, as a 100 Hz controller would):
   ``with twin.callbacks()`` (the pneumatic and hip callbacks only);
 - ``built-in actuators``: the same MJCF with the two PMAs replaced by built-in
   first-order filter actuators with affine bias, and the hip drive left unpowered.
+
+It also prints the Python time of one controller tick (issue #3's target: <= 100 us)
+for each registered controller on the paper's sine reference.
 """
 
 from __future__ import annotations
@@ -86,6 +89,27 @@ def measure(seconds: float = 10.0, repeats: int = 3) -> dict[str, float]:
     return {name: seconds / wall for name, wall in best.items()}
 
 
+def controller_ticks_us(ticks: int = 5000) -> dict[str, float]:
+    """Median wall time of one ``controller.step`` (us) per registered controller."""
+    from hurex_mj.controllers import CONTROLLERS, make_controller
+    from hurex_mj.references import make_reference
+
+    reference = make_reference("sine")
+    measurement = KneeTwin().reset()
+    samples = [reference.sample(0.01 * k) for k in range(ticks)]
+    result = {}
+    for name in sorted(CONTROLLERS):
+        controller = make_controller(name)
+        controller.reset()
+        times = np.empty(ticks)
+        for k, sample in enumerate(samples):
+            tic = time.perf_counter()
+            controller.step(0.01 * k, measurement, sample)
+            times[k] = time.perf_counter() - tic
+        result[name] = float(np.median(times) * 1e6)
+    return result
+
+
 def format_table(speeds: dict[str, float], seconds: float) -> str:
     reference = speeds["built-in actuators"]
     lines = [f"simulated {seconds:g} s per case, 1 ms Euler steps in 10 ms chunks, random duties",
@@ -103,4 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.seconds > 0:
         parser.error(f"--seconds = {args.seconds} is outside the allowed range (0, inf)")
     print(format_table(measure(args.seconds, args.repeats), args.seconds))
+    print("\n| controller | median tick (us, Python) | target |\n|---|---|---|")
+    for name, tick in controller_ticks_us().items():
+        print(f"| {name} | {tick:.1f} | <= 100 |")
     return 0

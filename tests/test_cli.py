@@ -6,6 +6,7 @@ import dataclasses
 import json
 import os
 import subprocess
+import tempfile
 import sys
 from pathlib import Path
 
@@ -26,9 +27,11 @@ RUN_FILES = ("log.npz", "log.csv", "metrics.json", "tracking.png", "error.png", 
 
 
 def hurex(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """`python -m hurex_mj ARGS` from a folder outside the checkout (default: the temp
+    folder), so the command is the installed package's, as a user runs it."""
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     return subprocess.run([sys.executable, "-m", "hurex_mj", *args], capture_output=True, text=True, env=env,
-                          cwd=cwd, timeout=600)
+                          cwd=cwd or tempfile.gettempdir(), timeout=600)
 
 
 def test_run_writes_log_metrics_and_figures(tmp_path):

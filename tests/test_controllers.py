@@ -9,7 +9,6 @@ controllers instead of reusing them.
 from __future__ import annotations
 
 import math
-import time
 
 import mujoco
 import numpy as np
@@ -455,20 +454,6 @@ def test_same_feedback_gains_in_both_controllers():
     assert pid.step(0.0, _measurement(), ref) == pytest.approx(ff.step(0.0, _measurement(), ref))
 
 
-def test_controller_tick_time_is_reported():
-    ref = make_reference("sine")
-    for name in sorted(CONTROLLERS):
-        ctrl = make_controller(name)
-        ctrl.reset()
-        samples = [ref.sample(k * T) for k in range(2000)]
-        m = _measurement()
-        tic = time.perf_counter()
-        for k, s in enumerate(samples):
-            ctrl.step(k * T, m, s)
-        per_tick = (time.perf_counter() - tic) / len(samples)
-        print(f"\n{name}: {1e6 * per_tick:.1f} us per tick (Python, this machine)")
-
-
 # ---------------------------------------------------------------------------------------
 # Closed loop on the full twin (short horizon; full length in the slow tests)
 # ---------------------------------------------------------------------------------------
@@ -537,11 +522,3 @@ def test_targets_accuracy(full_runs):
 @pytest.mark.slow
 def test_targets_air_with_noise(full_runs):
     assert full_runs["noise 0.5 deg"]["ff_pid"]["air_g"] <= 2.0 * full_runs["nominal"]["ff_pid"]["air_g"]
-
-
-@pytest.mark.slow
-def test_targets_tick_time_reported(full_runs):
-    for name in ("pid", "ff_pid"):
-        ticks = full_runs["nominal"][name]["log"].compute_time[:-1]
-        print(f"\n{name}: median {1e6 * np.median(ticks):.1f} us, 99th percentile "
-              f"{1e6 * np.percentile(ticks, 99):.1f} us per tick in the runner")
