@@ -26,7 +26,7 @@ class ReferenceSample:
     | velocity | rad/s |
     | acceleration | rad/s^2 |
     | jerk | rad/s^3 |
-    | hip_angle, hip_velocity, hip_acceleration | rad, rad/s, rad/s^2 (the prescribed hip input, known to the trainer) |
+    | hip_angle, hip_velocity, hip_acceleration, hip_jerk | rad, rad/s, rad/s^2, rad/s^3 (the prescribed hip input, known to the trainer) |
     """
 
     angle: float
@@ -36,6 +36,7 @@ class ReferenceSample:
     hip_angle: float = 0.0
     hip_velocity: float = 0.0
     hip_acceleration: float = 0.0
+    hip_jerk: float = 0.0
 
 
 class Controller(Protocol):

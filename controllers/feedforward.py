@@ -13,9 +13,8 @@ top, so the feedback only corrects):
    J theta_h'' + m c l_t (theta_h'' cos theta + theta_h'^2 sin theta), with c = L/2 the
    shank's centre of mass and l_t the thigh length (the twin's MuJoCo dynamics contain
    it; it vanishes for the paper's fixed-hip sine). ``hip_coupling=False`` drops it.
-   Its rate tau-dot uses the reference's jerk and, for the hip term, the hip jerk
-   estimated by differencing the hip accelerations of successive ticks (the reference
-   sample carries no hip jerk).
+   Its rate tau-dot uses the reference's knee jerk and hip jerk (analytic, from the
+   references' derivatives).
 2. Forces and force rates from the symmetric split (see impedance_pid):
    F_0,1 = F_n +- tau / (2 r), F-dot = +- tau-dot / (2 r), a cable at ``min_force`` when
    the torque would slacken it.
@@ -86,7 +85,6 @@ class FeedforwardPID(ImpedancePID):
 
     def reset(self) -> None:
         super().reset()
-        self._previous_hip_acceleration: float | None = None
         #: Last tick's model quantities per PMA (for tests and logging).
         self.model_pressures_pa = (0.0, 0.0)
         self.model_mass_flows = (0.0, 0.0)
@@ -153,10 +151,7 @@ class FeedforwardPID(ImpedancePID):
 
     def feedforward(self, t: float, reference: ReferenceSample) -> tuple[float, float, float]:
         r = reference
-        ts = self.sample_time
-        previous = self._previous_hip_acceleration
-        hip_jerk = 0.0 if previous is None else (r.hip_acceleration - previous) / ts
-        self._previous_hip_acceleration = r.hip_acceleration
+        hip_jerk = r.hip_jerk
         tau_now = self.torque(r.angle, r.velocity, r.acceleration, r.hip_angle, r.hip_velocity,
                               r.hip_acceleration)
         # The reference at the middle of the coming hold (Taylor shift with the jerk).

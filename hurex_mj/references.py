@@ -64,10 +64,10 @@ class _Reference:
 
     def sample(self, t: float) -> ReferenceSample:
         angle, velocity, acceleration, jerk = self.knee.derivatives(t)
-        hip_angle, hip_velocity, hip_acceleration = self.hip.state(t)
+        hip_angle, hip_velocity, hip_acceleration, hip_jerk = self.hip.derivatives(t)
         return ReferenceSample(angle=angle, velocity=velocity, acceleration=acceleration, jerk=jerk,
                                hip_angle=hip_angle, hip_velocity=hip_velocity,
-                               hip_acceleration=hip_acceleration)
+                               hip_acceleration=hip_acceleration, hip_jerk=hip_jerk)
 
 
 @dataclass(frozen=True)
