@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence, TextIO
 
+from hurex_mj.files import atomic_write, file_mode
+
 
 def json_safe(record: dict[str, Any]) -> dict[str, Any]:
     """:func:`hurex_mj.metrics.json_safe` (imported on use: this module loads without MuJoCo,
@@ -104,33 +106,7 @@ def set_scenarios(sets: str = "all") -> list[str]:
 # Atomic files
 # ---------------------------------------------------------------------------------------------
 
-def file_mode() -> int:
-    """The permissions of a newly created file under the process umask (mkstemp makes its
-    temporary files 0600; the renamed results get these, like files opened normally)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write(path: Path | str, write: Callable[[Path], Any]) -> Path:
-    """Call ``write(tmp)`` on a temporary path in `path`'s folder, then rename it to `path`.
-
-    The temporary name ends with `path`'s name, so writers that add or expect a suffix
-    (``numpy.savez``) keep it.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=f"-{path.name}", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+# file_mode and atomic_write live in hurex_mj.files (shared with the figures).
 
 
 def write_text(path: Path | str, text: str) -> Path:

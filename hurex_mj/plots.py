@@ -16,8 +16,6 @@ never leaves a half-written PNG under the final name.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -26,6 +24,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from hurex_mj.files import atomic_write
 from hurex_mj.runner import RunLog
 
 DPI = 100
@@ -41,21 +40,8 @@ def controller_label(name: str) -> str:
 
 def save_figure(figure: Figure, path: Path | str, dpi: int = DPI) -> Path:
     """Render `figure` to PNG at `path` atomically (temp file in the same folder + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(figure)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            figure.savefig(handle, format="png", dpi=dpi)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp made it 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda tmp: figure.savefig(tmp, format="png", dpi=dpi))
 
 
 def _axes(title: str, ylabel: str, size: tuple[float, float] = _SIZE) -> tuple[Figure, Axes]:

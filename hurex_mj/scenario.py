@@ -206,7 +206,7 @@ SCALE = Number("x nominal", 0.0, 10.0, low_open=True)
 
 
 def run_keys(controllers: tuple[str, ...]) -> dict[str, Spec]:
-    return {"duration_s": Number("s", 0.0, MAX_DURATION_S, low_open=True),
+    return {"duration_s": Number("s", 0.01, MAX_DURATION_S),
             "seed": Number("", 0, 2 ** 32 - 1, integer=True),
             "controllers": TextList(controllers),
             "initial_mean_force_n": Number("N", 0.0, 5000.0, low_open=True)}

@@ -177,7 +177,7 @@ BAD = [
     ("sensor noise of the wrong type", MINIMAL + "[sensors]\nknee_noise_deg = 'lots'\n",
      ["sensors.knee_noise_deg", "[0, 10] deg"]),
     ("unknown run key", MINIMAL + "[run]\nlength = 5.0\n", ["run", "length", "duration_s"]),
-    ("duration out of range", MINIMAL + "[run]\nduration_s = -1.0\n", ["run.duration_s", "(0, 3600] s"]),
+    ("duration out of range", MINIMAL + "[run]\nduration_s = -1.0\n", ["run.duration_s", "[0.01, 3600] s"]),
     ("seed not an integer", MINIMAL + "[run]\nseed = 1.5\n", ["run.seed", "integer"]),
     ("unknown controller", MINIMAL + "[run]\ncontrollers = ['pid', 'lqr']\n", ["run.controllers[1]", "lqr", "ff_pid"]),
     ("unknown controller option", MINIMAL + "[controller.pid]\nstifness = 1.0\n",
