@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
+from hurex_mj import pma
 from hurex_mj import pneumatic_kernel as kernel
 from hurex_mj.params import TwinParams
-from hurex_mj.units import EQ14_OFFSET_RAD, PMA_REST_LENGTH_M
+from hurex_mj.units import PMA_REST_LENGTH_M
 
 
 def holding_forces(params: TwinParams, knee: float, hip: float, mean_force: float) -> np.ndarray:
@@ -26,7 +27,7 @@ def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_forc
     if np.any(forces < 0.0):
         raise ValueError(f"mean_force = {mean_force} N is too small to keep both cables in tension at "
                          f"knee = {knee} rad: it must exceed {abs(forces[0] - forces[1]) / 2:.1f} N")
-    x0 = params.initial_contraction + params.pulley_radius * (knee + EQ14_OFFSET_RAD)
-    x1 = params.initial_contraction + params.pulley_radius * (EQ14_OFFSET_RAD - knee)
-    pct = np.array([x0, x1]) * 100.0 / PMA_REST_LENGTH_M
+    contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
+                                            pulley_radius=params.pulley_radius)
+    pct = contraction * 100.0 / PMA_REST_LENGTH_M
     return np.asarray(kernel.pressure_bar(pct, forces))

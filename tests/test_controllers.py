@@ -394,7 +394,21 @@ def test_feedforward_torque_rate_is_the_time_derivative_of_the_torque():
         assert rate == pytest.approx((tp - tm) / (2 * h), rel=1e-5, abs=1e-6)
 
 
-def test_controllers_use_their_nominal_model_not_the_plant():
+def test_controllers_built_for_a_perturbed_plant_keep_the_nominal_model():
+    """A scenario that changes the plant (+50 % shank mass) builds the twin with it and the
+    controllers without it: their torque is eq 1 with the nominal J and G."""
+    from hurex_mj.scenario import build, load_scenario
+
+    setup = build(load_scenario("shank_mass_plus50"), "ff_pid", duration=0.1)
+    assert setup.twin.params.shank_mass == pytest.approx(6.0)
+    assert setup.controller.nominal.shank_mass == pytest.approx(4.0)
+    m, length, g = 4.0, 0.45, 9.81
+    a, theta = 0.3, 0.1
+    expected = m * length**2 / 3.0 * a + 10.0 * 0.0 + 0.5 * length * m * g * math.sin(theta)
+    assert setup.controller.torque(theta, 0.0, a, 0.0, 0.0, 0.0) == pytest.approx(expected)
+
+
+def test_feedforward_torque_scales_with_its_own_model_mass():
     heavy = TwinParams(shank_mass=6.0)
     light, nominal = FeedforwardPID(TwinParams()), FeedforwardPID(heavy)
     args = (0.1, 0.0, 0.0, 0.0, 0.0, 0.0)
