@@ -269,7 +269,7 @@ def test_bad_scenario_file_through_the_real_command(tmp_path):
     path.write_text('description = "x"\n[reference]\nkind = "sine"\n[run]\nduration_s = 0.0\n')
     result = hurex("run", str(path))
     assert result.returncode == 2
-    assert str(path) in result.stderr and "run.duration_s" in result.stderr and "(0, 3600] s" in result.stderr
+    assert str(path) in result.stderr and "run.duration_s" in result.stderr and "[0.01, 3600] s" in result.stderr
 
 
 def test_unknown_scenario_name_exits_2_listing_the_shipped_ones(capsys):
@@ -358,7 +358,7 @@ def test_bad_duration_option_is_rejected_with_range(capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["run", "nominal_sine", "--duration", "-1"])
     assert info.value.code == 2
-    assert "(0, 3600] s" in capsys.readouterr().err
+    assert "[0.01, 3600] s" in capsys.readouterr().err
 
 
 @pytest.mark.slow
