@@ -56,8 +56,9 @@ def positive_seconds(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (0.0 < value <= 3600.0):
-        raise argparse.ArgumentTypeError(f"{value:g} s is outside the allowed range (0, 3600] s")
+    # The same range as a scenario's [run] duration_s: at least one 10 ms controller tick.
+    if not (0.01 <= value <= 3600.0):
+        raise argparse.ArgumentTypeError(f"{value:g} s is outside the allowed range [0.01, 3600] s")
     return value
 
 
