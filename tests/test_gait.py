@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,10 @@ import pytest
 
 from hurex_mj import gait
 
-RAW = Path("/work/shared/data/gait_olshen1989.csv")
+#: The measured data the shipped table was derived from: the workplace's shared/ folder
+#: beside the checkout (or HUREX_GAIT_DATA). Optional: the project never reads it at run time.
+RAW = Path(os.environ.get("HUREX_GAIT_DATA",
+                          Path(__file__).resolve().parents[2] / "shared" / "data" / "gait_olshen1989.csv"))
 
 #: Means over all 39 columns published with the raw data (data README), degrees, and the
 #: values of the duplicate boy26 at those phase points, copied by hand from the raw file.
@@ -88,7 +92,7 @@ def test_table_roundtrip(tmp_path):
     assert np.allclose(back.hip_sd, table.hip_sd, atol=1e-4)
 
 
-@pytest.mark.skipif(not RAW.exists(), reason="raw gait data (shared/data) not on this machine")
+@pytest.mark.skipif(not RAW.exists(), reason=f"raw gait data not found at {RAW} (set HUREX_GAIT_DATA to check the shipped table against it)")
 def test_shipped_table_is_derived_from_the_raw_file():
     derived = gait.derive_table(RAW)
     table = gait.load_table()
