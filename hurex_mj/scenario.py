@@ -391,8 +391,8 @@ def _changes(nominal: TwinParams, plant: TwinParams) -> dict[str, float]:
 def _reference(table: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     kinds = available_reference_kinds()
     if "kind" not in table:
-        raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds) or '(none registered)'}")
-    kind = Text(kinds).check("reference.kind", table["kind"]) if kinds else Text().check("reference.kind", table["kind"])
+        raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds)}")
+    kind = Text(kinds).check("reference.kind", table["kind"])
     options = {k: v for k, v in table.items() if k != "kind"}
     allowed = reference_option_names(kind)
     if allowed is not None:
@@ -506,9 +506,8 @@ def _controller_options(table: Mapping[str, Any], controllers: tuple[str, ...]) 
     merged = {}
     for name in controllers:
         allowed = controller_option_names(name)
-        if allowed is not None:
-            _reject_unknown(f"controller (common to every controller, checked for {name})", common, allowed)
-            _reject_unknown(f"controller.{name}", specific.get(name, {}), allowed)
+        _reject_unknown(f"controller (common to every controller, checked for {name})", common, allowed)
+        _reject_unknown(f"controller.{name}", specific.get(name, {}), allowed)
         options = dict(common)
         options.update(specific.get(name, {}))
         merged[name] = options
@@ -520,60 +519,24 @@ def _controller_options(table: Mapping[str, Any], controllers: tuple[str, ...]) 
 # ---------------------------------------------------------------------------------------------
 
 def available_controllers() -> tuple[str, ...]:
-    """Names the controller registry knows (falls back to pid, ff_pid)."""
-    try:
-        from hurex_mj import controllers as registry
-    except ImportError:  # pragma: no cover - before the controllers package lands
-        return DEFAULT_CONTROLLERS
-    for attribute in ("available_controllers", "available", "names"):
-        function = getattr(registry, attribute, None)
-        if callable(function):
-            return tuple(function())
-    for attribute in ("CONTROLLERS", "REGISTRY"):
-        table = getattr(registry, attribute, None)
-        if isinstance(table, Mapping):
-            return tuple(table)
-    return DEFAULT_CONTROLLERS
+    """Names in the controller registry (``hurex_mj.controllers.CONTROLLERS``)."""
+    from hurex_mj.controllers import CONTROLLERS
+
+    return tuple(CONTROLLERS)
 
 
-def controller_option_names(name: str) -> tuple[str, ...] | None:
-    """Keyword options of controller `name`'s constructor, following ``**kwargs`` into its
-    base classes (None if the registry does not expose the class)."""
-    try:
-        from hurex_mj import controllers as registry
-    except ImportError:  # pragma: no cover
-        return None
-    table = getattr(registry, "CONTROLLERS", None)
-    if not isinstance(table, Mapping) or name not in table:
-        return None
-    names: list[str] = []
-    for cls in inspect.getmro(table[name]):
-        init = cls.__dict__.get("__init__")
-        if init is None:
-            continue
-        parameters = list(inspect.signature(init).parameters.values())[1:]
-        names += [p.name for p in parameters if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
-                  and p.name not in ("nominal",) and p.name not in names]
-        if not any(p.kind is p.VAR_KEYWORD for p in parameters):
-            return tuple(names)
-    return None
+def controller_option_names(name: str) -> tuple[str, ...]:
+    """Keyword options of controller `name` (``hurex_mj.controllers.controller_options``)."""
+    from hurex_mj.controllers import controller_options
+
+    return tuple(controller_options(name))
 
 
 def available_reference_kinds() -> tuple[str, ...]:
-    """Kinds the reference registry knows (empty if it does not say)."""
-    try:
-        from hurex_mj import references
-    except ImportError:  # pragma: no cover
-        return ()
-    for attribute in ("available_kinds", "kinds", "available"):
-        function = getattr(references, attribute, None)
-        if callable(function):
-            return tuple(function())
-    for attribute in ("REFERENCES", "KINDS", "REGISTRY"):
-        table = getattr(references, attribute, None)
-        if isinstance(table, Mapping):
-            return tuple(table)
-    return ()
+    """Kinds in the reference registry (``hurex_mj.references.REFERENCES``)."""
+    from hurex_mj.references import REFERENCES
+
+    return tuple(REFERENCES)
 
 
 def reference_option_names(kind: str) -> tuple[str, ...] | None:
@@ -588,15 +551,9 @@ def reference_option_names(kind: str) -> tuple[str, ...] | None:
 
 
 def _reference_factory(kind: str) -> Callable[..., Any] | None:
-    try:
-        from hurex_mj import references
-    except ImportError:  # pragma: no cover
-        return None
-    for attribute in ("REFERENCES", "KINDS", "REGISTRY"):
-        table = getattr(references, attribute, None)
-        if isinstance(table, Mapping) and kind in table:
-            return table[kind]
-    return None
+    from hurex_mj.references import REFERENCES
+
+    return REFERENCES.get(kind)
 
 
 def make_reference(scenario: Scenario) -> Any:
