@@ -24,11 +24,11 @@ from __future__ import annotations
 import cmath
 import math
 
+from hurex_mj.validation import check_number
+
 
 def _positive(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
-    return float(value)
+    return check_number(name, value, 0.0, math.inf, low_open=True)
 
 
 class LowPass:

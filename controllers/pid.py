@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import math
 
+from hurex_mj.validation import check_number
+
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 
 
@@ -34,10 +36,8 @@ class PID:
                  derivative_filter_time: float | None = None, output_limits: tuple[float, float] = (-1.0, 1.0),
                  anti_windup: str = "back_calculation", tracking_time: float | None = None) -> None:
         for name, value in (("kp", kp), ("ki", ki), ("kd", kd)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} = {value!r} is outside the allowed range [0, inf)")
-        if not (isinstance(sample_time, (int, float)) and sample_time > 0.0 and math.isfinite(sample_time)):
-            raise ValueError(f"sample_time = {sample_time!r} s is outside the allowed range (0, inf) s")
+            check_number(name, value, 0.0)
+        check_number("sample_time", sample_time, 0.0, unit="s", low_open=True)
         low, high = output_limits
         if not low < high:
             raise ValueError(f"output_limits = {output_limits!r} must be (low, high) with low < high")

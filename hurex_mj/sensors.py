@@ -24,6 +24,8 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from hurex_mj.validation import check_number
+
 
 @dataclass(frozen=True)
 class ChannelSpec:
@@ -39,8 +41,7 @@ class ChannelSpec:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"sensor {f.name} = {value!r} is outside the allowed range [0, inf)")
+            check_number(f"sensor {f.name}", value, 0.0)
 
 
 @dataclass(frozen=True)

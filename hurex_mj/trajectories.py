@@ -16,6 +16,8 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
+from hurex_mj.validation import check_number
+
 
 class Trajectory(Protocol):
     def state(self, t: float) -> tuple[float, float, float]:
@@ -57,8 +59,7 @@ class Sine:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.period > 0.0:
-            raise ValueError(f"period = {self.period!r} s is outside the allowed range (0, inf) s")
+        check_number("period", self.period, 0.0, unit="s", low_open=True)
 
     def state(self, t: float) -> tuple[float, float, float]:
         return self.derivatives(t)[:3]
@@ -84,8 +85,7 @@ class Fourier:
     time_offset: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.period > 0.0:
-            raise ValueError(f"period = {self.period!r} s is outside the allowed range (0, inf) s")
+        check_number("period", self.period, 0.0, unit="s", low_open=True)
         if len(self.cos_coefficients) != len(self.sin_coefficients):
             raise ValueError("cos_coefficients and sin_coefficients must have the same length")
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+from hurex_mj.validation import check_number
+
 
 class ValveBank(Protocol):
     """What the pneumatic callbacks need from the valves."""
@@ -49,8 +51,7 @@ class ProportionalValves:
     leak_area: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if not self.max_area > 0.0:
-            raise ValueError(f"max_area = {self.max_area!r} m^2 is outside the allowed range (0, inf) m^2")
+        check_number("max_area", self.max_area, 0.0, unit="m^2", low_open=True)
         for name, values in (("area_scale", self.area_scale), ("leak_area", self.leak_area)):
             if len(values) != 2 or any(not (v >= 0.0) for v in values):
                 raise ValueError(f"{name} must be two values in [0, inf), got {values!r}")
