@@ -59,19 +59,19 @@ class PhysicallyImpossibleState(RuntimeError):
 
 
 class KneePhysics(mjcf.Physics):
-    """dm_control Physics of the knee with named accessors (ground truth)."""
+    """dm_control Physics of the knee with named accessors (ground truth).
+
+    Cable tensions are not offered here: MuJoCo's ``actuator_force`` is only right after a
+    step with the twin's callbacks; :attr:`KneeTwin.cable_forces` derives them from the state.
+    """
 
     def knee_angle(self) -> float:
         """theta_k, rad."""
-        return float(self.named.data.qpos["knee"])
+        return float(self.named.data.qpos["knee"][0])
 
     def hip_angle(self) -> float:
         """theta_h, rad."""
-        return float(self.named.data.qpos["hip"])
-
-    def cable_tensions(self) -> np.ndarray:
-        """Cable tensions (flexor, extensor), N >= 0."""
-        return 0.0 - np.asarray(self.named.data.actuator_force[["flexor_pma", "extensor_pma"]])
+        return float(self.named.data.qpos["hip"][0])
 
     def pressures_pa(self) -> np.ndarray:
         """PMA pressures (flexor, extensor), Pa absolute."""

@@ -285,3 +285,13 @@ def test_ground_truth_survives_a_raw_forward_without_callbacks():
         slope = 0.001016 - 4.796e-05 * c + 7.474e-06 * c**2
         assert twin.cable_forces[k] == pytest.approx(max((p - offset) / slope, 0.0), rel=1e-9)
     assert np.all(twin.cable_forces > 100.0)
+
+
+def test_physics_named_accessors_match_the_twin():
+    twin = hurex_mj.KneeTwin(hip=Sine(0.2, 1.0))
+    twin.reset(knee=0.3, pressures_bar=(2.5, 1.5))
+    twin.step((0.4, -0.2), 0.05)
+    assert twin.physics.knee_angle() == twin.knee
+    assert twin.physics.hip_angle() == twin.hip
+    np.testing.assert_array_equal(twin.physics.pressures_pa(), twin.pressures_pa)
+    np.testing.assert_allclose(twin.pressures_bar, (twin.pressures_pa - 101325.0) / 1e5, rtol=1e-12)
