@@ -36,8 +36,7 @@ import numpy as np
 from dm_env import specs
 
 from hurex_mj import scenario as scenarios
-from hurex_mj.runner import DEFAULT_MEAN_FORCE_N
-from hurex_mj.statics import holding_pressures_bar
+from hurex_mj.runner import reset_on_reference
 
 #: Tracking error at which the reward halves, rad (1 degree).
 REWARD_SCALE_RAD = math.radians(1.0)
@@ -64,11 +63,7 @@ class KneeEnv(dm_env.Environment):
         self._needs_reset = True
 
     def reset(self) -> dm_env.TimeStep:
-        start = self.reference.sample(0.0)
-        pressures = holding_pressures_bar(self.twin.params, start.angle, self.twin.hip_trajectory.state(0.0)[0],
-                                          DEFAULT_MEAN_FORCE_N)
-        limit = self.twin.params.supply_pressure_bar
-        measurement = self.twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, limit)))
+        measurement = reset_on_reference(self.twin, self.reference)
         self._step_index = 0
         self._needs_reset = False
         return dm_env.restart(self._observation(measurement))

@@ -93,6 +93,15 @@ class RunLog:
         return path
 
 
+def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float = DEFAULT_MEAN_FORCE_N):
+    """Reset `twin` at rest at the reference's initial angle, with the pressures that hold
+    it statically at mean cable tension `mean_force` N (clipped to [0, supply]); returns
+    the first measurement."""
+    start = reference.sample(0.0)
+    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force)
+    return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)))
+
+
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
         initial_mean_force: float | None = None,
         progress: Callable[[float], None] | None = None,
@@ -111,10 +120,7 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
         raise ValueError(f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
     if initial_mean_force is None:
         initial_mean_force = float(getattr(controller, "cocontraction_force", DEFAULT_MEAN_FORCE_N))
-    start = reference.sample(0.0)
-    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0],
-                                      initial_mean_force)
-    measurement = twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)))
+    measurement = reset_on_reference(twin, reference, initial_mean_force)
     controller.reset()
     rows: dict[str, list] = {f.name: [] for f in fields(RunLog)}
     report_every = max(1, n_ticks // 100)
