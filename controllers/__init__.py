@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import inspect
 
-from hurex_mj.params import TwinParams
+from hurex_mj.physics.params import TwinParams
 
 from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.controllers.feedforward import FeedforwardPID

@@ -4,7 +4,7 @@ Controllers are discrete-time systems with explicit internal state, in the style
 python-control / Drake: a declared sample time ``sample_time`` (s), ``reset()`` to the
 initial state, and ``step(t, measurement, reference)`` that maps one sensor reading and
 one reference sample to the two valve duties, held by the runner (zero-order hold) for
-one sample time. Controllers see only :class:`hurex_mj.sensors.Measurement` (never the
+one sample time. Controllers see only :class:`hurex_mj.plant.sensors.Measurement` (never the
 twin's ground truth) and only the nominal model parameters they were built with.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from hurex_mj.sensors import Measurement
+from hurex_mj.plant.sensors import Measurement
 
 
 @dataclass(frozen=True)

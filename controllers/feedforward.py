@@ -32,7 +32,7 @@ the middle of the coming sample, t + T/2 (``lead``), by a Taylor shift of the re
 sample with its jerk: the held duty then delivers the mass the model needs over the
 sample to second order. The force references of the feedback are the model's forces at
 the tick itself (what the load cells should read now). Every pneumatic formula comes from
-:mod:`hurex_mj.pneumatic_kernel`; nothing is duplicated here.
+:mod:`hurex_mj.physics.pneumatic_kernel`; nothing is duplicated here.
 
 Measured on the twin (gait reference, 16 s stride, second stride): knee RMSE 0.0011 deg
 with the hip coupling and the half-sample lead, 0.027 deg without the coupling, 0.0020
@@ -43,9 +43,9 @@ from __future__ import annotations
 
 import math
 
-from hurex_mj import pneumatic_kernel as kernel
-from hurex_mj.params import TwinParams
-from hurex_mj.units import EQ14_OFFSET_RAD, PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PMA_REST_LENGTH_M
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.impedance_pid import ImpedancePID, split_torque_rate

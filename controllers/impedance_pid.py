@@ -58,8 +58,8 @@ from __future__ import annotations
 
 import math
 
-from hurex_mj.params import TwinParams
-from hurex_mj.validation import check_number
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.core.validation import check_number
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter

@@ -1,8 +1,14 @@
 """hurex-mj: a MuJoCo digital twin of the HuREx knee exoskeleton gait trainer.
 
-``hurex_mj.pma``, ``hurex_mj.units`` and ``hurex_mj.params`` import without MuJoCo.
-``KneeTwin`` (and the other MuJoCo-backed names) load on first use, so importing the
-package does nothing but define names.
+The package is split into layers, each importing only those below it::
+
+    core -> physics -> plant -> tasks -> controllers -> sim -> analysis / video -> experiments -> cli
+
+(README "Where things are"). The public names below load on first use, so importing the
+package defines names and nothing else: ``hurex_mj.pma`` and ``hurex_mj.physics`` import
+without MuJoCo. The only other thing this file does is make the 0.1 module paths
+(``hurex_mj.params``, ``hurex_mj.twin``, ...) aliases of their new homes
+(:mod:`hurex_mj._moved`) for one release.
 """
 
 from __future__ import annotations
@@ -10,22 +16,30 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
-__version__ = "0.1.0"
+from hurex_mj import _moved
 
+__version__ = "0.2.0"
 
+#: Public name -> the module that defines it.
 _LAZY = {
-    "KneeTwin": "hurex_mj.twin",
-    "PhysicallyImpossibleState": "hurex_mj.twin",
-    "TwinParams": "hurex_mj.params",
-    "SensorSpec": "hurex_mj.sensors",
-    "ChannelSpec": "hurex_mj.sensors",
-    "Measurement": "hurex_mj.sensors",
+    "KneeTwin": "hurex_mj.plant.twin",
+    "PhysicallyImpossibleState": "hurex_mj.plant.twin",
+    "TwinParams": "hurex_mj.physics.params",
+    "SensorSpec": "hurex_mj.plant.sensors",
+    "ChannelSpec": "hurex_mj.plant.sensors",
+    "Measurement": "hurex_mj.plant.sensors",
 }
+#: Public modules reachable as attributes (``from hurex_mj import pma``).
+_MODULES = {"pma": "hurex_mj.physics.pma", "env": "hurex_mj.sim.env"}
 
-__all__ = sorted(_LAZY) + ["__version__"]
+__all__ = sorted(_LAZY) + sorted(_MODULES) + ["__version__"]
+
+_moved.install()
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(import_module(_LAZY[name]), name)
+    if name in _MODULES:
+        return import_module(_MODULES[name])
     raise AttributeError(f"module 'hurex_mj' has no attribute {name!r}")

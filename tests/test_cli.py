@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from hurex_mj import cli
-from hurex_mj.experiments import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
-from hurex_mj.params import TwinParams
-from hurex_mj.scenario import shipped_scenarios
-from hurex_mj.twin import PhysicallyImpossibleState
+from hurex_mj.experiments.pipeline import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.sim.scenario import shipped_scenarios
+from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 RECORD_KEYS = ("scenario", "controller", "rmse_deg", "max_abs_error_deg", "air_used_g", "air_used_nl",
                "valve_reversals", "phase_lag_s", "peak_pressure_bar", "tick_mean_us", "set", "min_pressure_bar",
@@ -133,7 +133,7 @@ def test_paper_option_errors_name_the_option_and_the_allowed_values(tmp_path, ca
 
 
 def test_paper_video_without_gl_fails_before_any_run(tmp_path, monkeypatch, capsys):
-    from hurex_mj import video
+    from hurex_mj.video import legacy as video
 
     monkeypatch.setattr(video, "gl_available", lambda: (False, "cannot create an OpenGL context (MUJOCO_GL=egl): "
                                                                "EGLError: no display"))
@@ -148,7 +148,7 @@ def test_paper_video_without_gl_fails_before_any_run(tmp_path, monkeypatch, caps
 
 @pytest.fixture(scope="module")
 def gl():
-    from hurex_mj import video
+    from hurex_mj.video import legacy as video
 
     ok, why = video.gl_available()
     if not ok:
@@ -165,7 +165,7 @@ def mp4_frames(path: Path) -> tuple[int, tuple[int, int]]:
 
 
 def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path):
-    from hurex_mj.video import expected_frames
+    from hurex_mj.video.legacy import expected_frames
 
     out = tmp_path / "paper"
     result = hurex("paper", "--video", "--duration", "0.5", "--scenario", "nominal_sine", "--out", str(out),
@@ -188,17 +188,17 @@ def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path)
 
 def test_paper_video_options_and_the_run_is_the_recorded_one(gl, tmp_path, monkeypatch):
     """--video-size/--video-fps are honoured, and the metrics come from the recorded run: one simulation per run."""
-    import hurex_mj.runner
-    from hurex_mj.runner import RunLog
-    from hurex_mj.video import expected_frames
+    import hurex_mj.sim.runner
+    from hurex_mj.sim.runner import RunLog
+    from hurex_mj.video.legacy import expected_frames
 
-    real_run, calls = hurex_mj.runner.run, []
+    real_run, calls = hurex_mj.sim.runner.run, []
 
     def counted(*args, **kwargs):
         calls.append(kwargs.get("on_tick") is not None)
         return real_run(*args, **kwargs)
 
-    monkeypatch.setattr(hurex_mj.runner, "run", counted)
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", counted)
     out = tmp_path / "paper"
     status = cli.main(["paper", "--video", "--video-size", "160x120", "--video-fps", "10", "--duration", "0.5",
                        "--scenario", "torque_disturbance", "--out", str(out), "--workers", "1", "--no-figures"])
@@ -212,9 +212,9 @@ def test_paper_video_options_and_the_run_is_the_recorded_one(gl, tmp_path, monke
 
 
 def test_paper_video_impossible_state_keeps_the_partial_video_and_exits_3(gl, tmp_path, monkeypatch, capsys):
-    import hurex_mj.runner
+    import hurex_mj.sim.runner
 
-    real_run = hurex_mj.runner.run
+    real_run = hurex_mj.sim.runner.run
 
     def breaks(twin, controller, *args, on_tick=None, **kwargs):
         def tick(tw, ref):
@@ -224,7 +224,7 @@ def test_paper_video_impossible_state_keeps_the_partial_video_and_exits_3(gl, tm
                 raise PhysicallyImpossibleState(f"contraction out of range at t = {tw.time:.4f} s")
         return real_run(twin, controller, *args, on_tick=tick, **kwargs)
 
-    monkeypatch.setattr(hurex_mj.runner, "run", breaks)
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", breaks)
     out = tmp_path / "paper"
     status = cli.main(["paper", "--video", "--video-size", "160x120", "--duration", "0.5", "--workers", "1",
                        "--no-figures", "--scenario", "nominal_sine", "--scenario", "shank_mass_plus50",
@@ -278,12 +278,12 @@ def test_unknown_scenario_name_exits_2_listing_the_shipped_ones(capsys):
 
 
 def test_physically_impossible_state_exits_3_naming_scenario_controller_time(tmp_path, monkeypatch, capsys):
-    import hurex_mj.runner
+    import hurex_mj.sim.runner
 
     def explode(twin, *args, **kwargs):
         raise PhysicallyImpossibleState("PMA pressure [1e6 1e5] Pa abs at t = 0.1200 s is outside (0, 701325]")
 
-    monkeypatch.setattr(hurex_mj.runner, "run", explode)
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", explode)
     status = cli.main(["run", "nominal_sine", "--controller", "pid", "--out", str(tmp_path), "--duration", "0.2"])
     err = capsys.readouterr().err
     assert status == cli.EXIT_IMPOSSIBLE
@@ -292,16 +292,16 @@ def test_physically_impossible_state_exits_3_naming_scenario_controller_time(tmp
 
 
 def test_paper_keeps_earlier_results_when_a_run_fails(tmp_path, monkeypatch, capsys):
-    import hurex_mj.runner
+    import hurex_mj.sim.runner
 
-    real_run = hurex_mj.runner.run
+    real_run = hurex_mj.sim.runner.run
 
     def sometimes(twin, controller, *args, **kwargs):
         if twin.params.shank_mass > 5.0:
             raise PhysicallyImpossibleState("contraction out of range at t = 0.0500 s")
         return real_run(twin, controller, *args, **kwargs)
 
-    monkeypatch.setattr(hurex_mj.runner, "run", sometimes)
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", sometimes)
     out = tmp_path / "paper"
     status = cli.main(["paper", "--out", str(out), "--duration", "0.1", "--workers", "1", "--no-figures",
                        "--scenario", "nominal_sine", "--scenario", "shank_mass_plus50"])
@@ -364,7 +364,7 @@ def test_bad_duration_option_is_rejected_with_range(capsys):
 @pytest.mark.slow
 def test_full_paper_set_meets_the_targets(tmp_path):
     """The issue's targets on the full-length paper set (see REPORT.md for the numbers)."""
-    from hurex_mj.experiments import evaluate_targets
+    from hurex_mj.experiments.pipeline import evaluate_targets
 
     out = tmp_path / "paper"
     result = hurex("paper", "--set", "paper", "--out", str(out))

@@ -2,7 +2,7 @@
 independent forward model, and both controllers closed-loop on the full twin.
 
 The independent formulas below (eq 1 with the hip coupling, eqs 7-10, 14) are written
-from the paper here on purpose, so they check :mod:`hurex_mj.pneumatic_kernel` and the
+from the paper here on purpose, so they check :mod:`hurex_mj.physics.pneumatic_kernel` and the
 controllers instead of reusing them.
 """
 
@@ -21,9 +21,9 @@ from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import FilteredDifference, LowPass, TrackingFilter, tracking_gains
 from hurex_mj.controllers.impedance_pid import split_torque, split_torque_rate
 from hurex_mj.controllers.pid import PID
-from hurex_mj.params import TwinParams
-from hurex_mj.references import make_reference
-from hurex_mj.sensors import Measurement
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.tasks.references import make_reference
+from hurex_mj.plant.sensors import Measurement
 
 T = 0.01
 NOMINAL = TwinParams()
@@ -354,7 +354,7 @@ def test_feedforward_mass_flow_matches_eq13_with_finite_difference_rates():
 
 def test_feedforward_torque_matches_mujoco_inverse_dynamics_with_moving_hip(clean_callbacks):
     """Eq 1 + the hip coupling equals the knee torque MuJoCo's inverse dynamics needs."""
-    from hurex_mj.model import compile_model
+    from hurex_mj.plant.model import compile_model
 
     model, _ = compile_model(NOMINAL, scene=False)
     data = mujoco.MjData(model)
@@ -397,7 +397,7 @@ def test_feedforward_torque_rate_is_the_time_derivative_of_the_torque():
 def test_controllers_built_for_a_perturbed_plant_keep_the_nominal_model():
     """A scenario that changes the plant (+50 % shank mass) builds the twin with it and the
     controllers without it: their torque is eq 1 with the nominal J and G."""
-    from hurex_mj.scenario import build, load_scenario
+    from hurex_mj.sim.scenario import build, load_scenario
 
     setup = build(load_scenario("shank_mass_plus50"), "ff_pid", duration=0.1)
     assert setup.twin.params.shank_mass == pytest.approx(6.0)
@@ -472,8 +472,8 @@ def test_same_feedback_gains_in_both_controllers():
 # Closed loop on the full twin (short horizon; full length in the slow tests)
 # ---------------------------------------------------------------------------------------
 def closed_loop(name, duration, *, noise_deg=None, seed=1, reference=None, **plant):
-    from hurex_mj.runner import run
-    from hurex_mj.twin import KneeTwin
+    from hurex_mj.sim.runner import run
+    from hurex_mj.plant.twin import KneeTwin
 
     ref = reference or make_reference("sine")
     sensors = hurex_mj.SensorSpec().with_knee_noise(math.radians(noise_deg)) if noise_deg else None

@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj import conventions
-from hurex_mj.model import compile_model
-from hurex_mj.params import TwinParams
+from hurex_mj.core import conventions
+from hurex_mj.plant.model import compile_model
+from hurex_mj.physics.params import TwinParams
 
 
 def test_signs_and_units():
@@ -88,7 +88,7 @@ def test_hanging_is_theta_k_plus_theta_h_zero(leg):
 def test_gait_heel_strike_pose_is_anatomical(leg):
     """At heel strike (phase 2.5 %) the mean hip is flexed ~43 deg and the knee ~13 deg:
     the ankle is in front of the hip and below the knee."""
-    from hurex_mj import gait
+    from hurex_mj.tasks import gait
 
     table = gait.load_table()
     hip, knee, ankle, _ = pose(leg, table.hip_mean[0], table.knee_mean[0])

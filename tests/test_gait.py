@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hurex_mj import gait
+from hurex_mj.tasks import gait
 
 #: The measured data the shipped table was derived from: the workplace's shared/ folder
 #: beside the checkout (or HUREX_GAIT_DATA). Optional: the project never reads it at run time.

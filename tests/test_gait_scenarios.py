@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from hurex_mj import scenario as scenarios
-from hurex_mj.patient import PatientKnee
-from hurex_mj.trajectories import sample
+from hurex_mj.sim import scenario as scenarios
+from hurex_mj.plant.patient import PatientKnee
+from hurex_mj.tasks.trajectories import sample
 
 
 def _run(name: str, controller: str, duration: float | None = None):
@@ -19,7 +19,7 @@ def _run(name: str, controller: str, duration: float | None = None):
     def on_tick(twin, ref):
         hip_error.append(twin.hip - twin.hip_trajectory.state(twin.time)[0])
 
-    from hurex_mj.runner import run
+    from hurex_mj.sim.runner import run
     log = run(setup.twin, setup.controller, setup.reference, setup.duration,
               initial_mean_force=setup.initial_mean_force, on_tick=on_tick)
     return log, np.array(hip_error), setup

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import hurex_mj
-from hurex_mj import resources
+from hurex_mj.core import resources
 
 
 def test_no_generic_top_level_modules() -> None:
@@ -49,18 +49,54 @@ def test_installed_package_carries_its_data() -> None:
     assert Path(controllers.__file__).is_relative_to(package_dir)
 
 
-def test_source_checkout_runs_as_a_package(tmp_path) -> None:
-    """`python -m hurex_mj` from a checkout's root (which shadows the installed package)
-    still finds hurex_mj.controllers: the top-level controllers/ folder is mapped in."""
+@pytest.mark.slow
+def test_editable_install_maps_the_checkout_folders(tmp_path) -> None:
+    """An editable install (pip install -e .) finds controllers, assets and scenarios in the
+    checkout's top-level folders, through the same package-dir mapping as a wheel."""
     root = Path(__file__).resolve().parent.parent
-    code = "import hurex_mj.controllers as c; print(c.__file__)"
-    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True)
-    assert Path(out.stdout.strip()).resolve().parent.name in ("controllers",)
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    # The test environment's packages (pip, setuptools, numpy ...) serve the new venv too,
+    # all but its own installed hurex_mj, which would shadow the editable one.
+    here = Path(next(p for p in sys.path if p.endswith("site-packages") and Path(p, "pip").is_dir()))
+    borrowed = tmp_path / "borrowed"
+    borrowed.mkdir()
+    for entry in here.iterdir():
+        if not entry.name.startswith(("hurex_mj", "__editable__", "_hurex_mj")):
+            (borrowed / entry.name).symlink_to(entry)
+    Path(site, "borrowed.pth").write_text(f"{borrowed}\n")
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "-e",
+                    str(root)], check=True, capture_output=True, cwd=tmp_path)
+    code = ("import hurex_mj.controllers as c; from hurex_mj.core import resources as r; "
+            "print(c.__file__); print(r.asset_path('hurex_knee', 'scene.xml')); print(r.scenario_dir())")
+    out = subprocess.run([str(python), "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
+    controllers, scene, scenarios = (Path(line).resolve() for line in out.stdout.split())
+    assert controllers == (root / "controllers" / "__init__.py").resolve()
+    assert scene == (root / "assets" / "hurex_knee" / "scene.xml").resolve()
+    assert scenarios == (root / "scenarios").resolve()
+
+
+def test_every_package_folder_is_installed() -> None:
+    """pyproject.toml lists every folder of hurex_mj/ that holds an __init__.py (else a wheel
+    would silently lack it)."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    import tomllib
+
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "hurex_mj").rglob("__init__.py")}
+    assert found <= listed, f"not listed in pyproject.toml packages: {sorted(found - listed)}"
 
 
 def test_import_is_side_effect_free() -> None:
-    """Importing hurex_mj and hurex_mj.pma loads neither MuJoCo nor dm_control."""
-    code = ("import sys, hurex_mj, hurex_mj.pma; "
+    """Importing hurex_mj and hurex_mj.physics.pma loads neither MuJoCo nor dm_control."""
+    code = ("import sys, hurex_mj, hurex_mj.physics.pma; "
             "print('mujoco' in sys.modules, 'dm_control' in sys.modules)")
     env = {k: v for k, v in os.environ.items()}
     out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True, env=env)

@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj.model import compile_model, mass_matrix
-from hurex_mj.params import TwinParams
+from hurex_mj.plant.model import compile_model, mass_matrix
+from hurex_mj.physics.params import TwinParams
 
 
 def _ids(model):
@@ -59,7 +59,7 @@ def test_inertia_J_from_mass_matrix(compiled):
 
 
 def test_mass_matrix_helper(compiled):
-    """hurex_mj.model.mass_matrix gives the dense M whose knee entry is J = m L^2/3 (eq 2)."""
+    """hurex_mj.plant.model.mass_matrix gives the dense M whose knee entry is J = m L^2/3 (eq 2)."""
     model, m, length, _, _ = compiled
     data = mujoco.MjData(model)
     _, knee = _ids(model)

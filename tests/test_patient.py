@@ -7,8 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hurex_mj
-from hurex_mj.disturbances import Spasticity, TorquePulse
-from hurex_mj.patient import PatientKnee
+from hurex_mj.plant.disturbances import Spasticity, TorquePulse
+from hurex_mj.plant.patient import PatientKnee
 
 M, L, B, GRAV = 4.0, 0.45, 10.0, 9.81
 J, G = M * L**2 / 3.0, L * M * GRAV / 2.0

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hurex_mj import pma
+from hurex_mj.physics import pma
 
 # Eq 10 (paper, section 3.4): P [bar gauge] from contraction c [%] and force F [N].
 P00, P10, P01, P20, P11, P30, P21 = 0.025, 0.2181, 0.001016, -0.01748, -4.796e-05, 0.000533, 7.474e-06

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from hurex_mj import gait
+from hurex_mj.tasks import gait
 from hurex_mj.controllers.base import ReferenceSample
-from hurex_mj.references import (REFERENCES, ChirpReference, GaitReference, SineReference, StepReference,
+from hurex_mj.tasks.references import (REFERENCES, ChirpReference, GaitReference, SineReference, StepReference,
                                  make_reference)
-from hurex_mj.trajectories import Constant
+from hurex_mj.tasks.trajectories import Constant
 
 CASES = {
     "sine": {},

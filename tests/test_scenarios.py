@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hurex_mj import disturbances as dist
-from hurex_mj.experiments import PAPER_SET
-from hurex_mj.params import TwinParams
-from hurex_mj.resources import scenario_dir
-from hurex_mj.scenario import (ScenarioError, build, load_scenario, resolve, run_scenario,
+from hurex_mj.plant import disturbances as dist
+from hurex_mj.experiments.pipeline import PAPER_SET
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.core.resources import scenario_dir
+from hurex_mj.sim.scenario import (ScenarioError, build, load_scenario, resolve, run_scenario,
                                shipped_scenarios)
-from hurex_mj.twin import PhysicallyImpossibleState
+from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 SHIPPED = [p.stem for p in shipped_scenarios()]
 SHORT = 0.3  # s, the fast suite's horizon
@@ -150,12 +150,12 @@ def test_controller_options_reach_the_controller(tmp_path):
 
 
 def test_physically_impossible_state_names_scenario_controller_and_time(monkeypatch):
-    import hurex_mj.runner
+    import hurex_mj.sim.runner
 
     def explode(twin, *args, **kwargs):
         raise PhysicallyImpossibleState("PMA pressure out of range at t = 1.2300 s")
 
-    monkeypatch.setattr(hurex_mj.runner, "run", explode)
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", explode)
     with pytest.raises(PhysicallyImpossibleState, match=r"nominal_sine.*ff_pid.*t = "):
         run_scenario(load_scenario("nominal_sine"), "ff_pid", duration=SHORT)
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import hurex_mj
-from hurex_mj import ChannelSpec, SensorSpec
-from hurex_mj.trajectories import Sine
+from hurex_mj import ChannelSpec
+from hurex_mj import SensorSpec
+from hurex_mj.tasks.trajectories import Sine
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import hurex_mj
-from hurex_mj.trajectories import Constant, Sine
+from hurex_mj.tasks.trajectories import Constant, Sine
 
 # ---------------------------------------------------------------- the paper, re-typed
 P00, P10, P01, P20, P11, P30, P21 = 0.025, 0.2181, 0.001016, -0.01748, -4.796e-05, 0.000533, 7.474e-06

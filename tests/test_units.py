@@ -1,11 +1,11 @@
-"""Unit conversions (hurex_mj.units) against hand-written definitions."""
+"""Unit conversions (hurex_mj.core.units) against hand-written definitions."""
 
 import math
 
 import numpy as np
 import pytest
 
-from hurex_mj import units
+from hurex_mj.core import units
 
 
 def test_constants():

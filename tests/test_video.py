@@ -1,4 +1,4 @@
-"""Offscreen videos (hurex_mj.video): frame count and size read back from the file, the
+"""Offscreen videos (hurex_mj.video.legacy): frame count and size read back from the file, the
 GIF/WebP writers and the MP4 fallback, time-gated frames, the decoration maths, option
 errors, and the `hurex-mj video` entry point.
 
@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj import video
+from hurex_mj.video import legacy as video
 from hurex_mj.controllers.base import ReferenceSample
-from hurex_mj.twin import KneeTwin
-from hurex_mj.units import PMA_REST_LENGTH_M
+from hurex_mj.plant.twin import KneeTwin
+from hurex_mj.core.units import PMA_REST_LENGTH_M
 
 SMALL = (160, 120)
 
@@ -336,7 +336,7 @@ def test_benchmark_reports_frames_per_second(gl, clean_callbacks):
 
 
 def test_main_renders_a_scenario(gl, tmp_path, capsys, clean_callbacks):
-    from hurex_mj import scenario
+    from hurex_mj.sim import scenario
 
     try:
         scenario.load_scenario("nominal_sine")

@@ -1,0 +1,219 @@
+"""PNG figures of runs, drawn with matplotlib's Agg canvas (headless, no pyplot state).
+
+| function | file | content |
+|---|---|---|
+| :func:`plot_tracking` | `tracking.png` | reference vs actual knee angle, degree vs s (the paper's Figs 6-11), and the measured angle in grey when the sensor is noisy |
+| :func:`plot_error` | `error.png` | tracking error (true knee - reference), degree |
+| :func:`plot_pressures` | `pressures.png` | PMA pressures, bar gauge, with the supply pressure and the ticks a PMA sits at a pressure limit shaded |
+| :func:`plot_forces` | `forces.png` | cable tensions, N |
+| :func:`plot_duties` | `duties.png` | valve duties in [-1, 1], the ticks where a valve is saturated (abs(duty) >= 0.999) shaded |
+| :func:`plot_comparison` | `comparison.png` | several controllers on one scenario: angles and errors |
+| :func:`plot_saturation` | `saturation_<set>.png` | every scenario x controller of a set: % of ticks a valve is saturated, and the PMA pressure range against the supply |
+
+Every file is written atomically (temporary file, then rename), so an interrupted run
+never leaves a half-written PNG under the final name.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from hurex_mj.core.files import atomic_write
+from hurex_mj.sim.runner import RunLog
+
+DPI = 100
+_SIZE = (8.0, 3.6)
+_PMA_LABELS = ("flexor", "extensor")
+_CONTROLLER_LABELS = {"pid": "PID", "ff_pid": "FF+PID"}
+
+
+def controller_label(name: str) -> str:
+    """Display name of a controller ("ff_pid" -> "FF+PID")."""
+    return _CONTROLLER_LABELS.get(name, name)
+
+
+def save_figure(figure: Figure, path: Path | str, dpi: int = DPI) -> Path:
+    """Render `figure` to PNG at `path` atomically (temp file in the same folder + rename)."""
+    FigureCanvasAgg(figure)
+    return atomic_write(path, lambda tmp: figure.savefig(tmp, format="png", dpi=dpi))
+
+
+def _axes(title: str, ylabel: str, size: tuple[float, float] = _SIZE) -> tuple[Figure, Axes]:
+    figure = Figure(figsize=size, layout="constrained")
+    ax = figure.add_subplot()
+    ax.set_title(title)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    return figure, ax
+
+
+def plot_tracking(log: RunLog, path: Path | str, title: str = "Trajectory tracking") -> Path:
+    """Reference and actual (true) knee angle, degree vs s; the measurement too when it differs (noise)."""
+    figure, ax = _axes(title, "knee angle (deg)")
+    if np.max(np.abs(log.knee_measured - log.knee)) > 1e-9:
+        ax.plot(log.time, np.degrees(log.knee_measured), color="0.75", linewidth=0.5, label="measured (sensor)")
+    ax.plot(log.time, np.degrees(log.reference), "--", color="tab:red", label="reference")
+    ax.plot(log.time, np.degrees(log.knee), color="tab:blue", label="actual", linewidth=1.2)
+    ax.legend(loc="upper right")
+    return save_figure(figure, path)
+
+
+def plot_error(log: RunLog, path: Path | str, title: str = "Tracking error") -> Path:
+    """True knee angle minus reference, degree."""
+    figure, ax = _axes(title, "error (deg)")
+    ax.plot(log.time, np.degrees(log.knee - log.reference), color="tab:blue", linewidth=0.9)
+    ax.axhline(0.0, color="k", linewidth=0.5)
+    return save_figure(figure, path)
+
+
+def _two_channels(log_values: np.ndarray, time: np.ndarray, path: Path | str, title: str, ylabel: str) -> Path:
+    figure, ax = _axes(title, ylabel)
+    for k, label in enumerate(_PMA_LABELS):
+        ax.plot(time, log_values[:, k], label=label, linewidth=0.9)
+    ax.legend(loc="upper right")
+    return save_figure(figure, path)
+
+
+def _shade(ax: Axes, time: np.ndarray, mask: np.ndarray, label: str, color: str = "tab:red") -> None:
+    """Shade the intervals [t_k, t_k+1) where mask[k] holds (mask over the rows of `time`)."""
+    mask = np.asarray(mask, bool)
+    if len(time) < 2 or not np.any(mask[:-1]):
+        return
+    edges = np.diff(np.concatenate([[0], mask[:-1].astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    for k, (a, b) in enumerate(zip(starts, ends)):
+        ax.axvspan(time[a], time[min(b, len(time) - 1)], color=color, alpha=0.15, linewidth=0,
+                   label=label if k == 0 else None)
+
+
+def plot_pressures(log: RunLog, path: Path | str, title: str = "PMA pressures",
+                   supply_pressure_bar: float | None = None) -> Path:
+    """PMA pressures; with `supply_pressure_bar`, the supply as a dashed line and the ticks
+    where a PMA is within 0.05 bar of it shaded (filling can go no further)."""
+    from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR
+
+    figure, ax = _axes(title, "pressure (bar gauge)")
+    for k, label in enumerate(_PMA_LABELS):
+        ax.plot(log.time, log.pressures_bar[:, k], label=label, linewidth=0.9)
+    if supply_pressure_bar is not None and np.isfinite(supply_pressure_bar):
+        ax.axhline(supply_pressure_bar, color="k", linestyle="--", linewidth=0.8,
+                   label=f"supply {supply_pressure_bar:g} bar")
+        at_supply = np.any(log.pressures_bar >= supply_pressure_bar - PRESSURE_LIMIT_MARGIN_BAR, axis=1)
+        _shade(ax, log.time, at_supply, "a PMA at the supply")
+    ax.legend(loc="upper right")
+    return save_figure(figure, path)
+
+
+def plot_forces(log: RunLog, path: Path | str, title: str = "Cable forces") -> Path:
+    return _two_channels(log.cable_forces, log.time, path, title, "tension (N)")
+
+
+def plot_duties(log: RunLog, path: Path | str, title: str = "Valve duties") -> Path:
+    """Valve duties; the ticks where either valve is saturated (abs(duty) >= 0.999) shaded."""
+    from hurex_mj.analysis.metrics import SATURATION_DUTY, duty_saturation_fraction
+
+    figure, ax = _axes(title, "duty (+ fill, - exhaust)")
+    for k, label in enumerate(_PMA_LABELS):
+        ax.plot(log.time, log.duties[:, k], label=label, linewidth=0.9)
+    saturated = np.any(np.abs(log.duties) >= SATURATION_DUTY, axis=1)
+    fraction = duty_saturation_fraction(log)
+    _shade(ax, log.time, saturated, f"saturated ({100.0 * fraction:.0f} % of ticks)")
+    ax.set_ylim(-1.1, 1.1)
+    ax.legend(loc="upper right")
+    return save_figure(figure, path)
+
+
+#: The per-run figures: file stem -> (function, title suffix).
+RUN_FIGURES: dict[str, tuple[Callable[..., Path], str]] = {
+    "tracking": (plot_tracking, "reference vs actual"),
+    "error": (plot_error, "tracking error"),
+    "pressures": (plot_pressures, "PMA pressures"),
+    "forces": (plot_forces, "cable forces"),
+    "duties": (plot_duties, "valve duties"),
+}
+
+
+def plot_run(log: RunLog, out_dir: Path | str, title: str, supply_pressure_bar: float | None = None) -> dict[str, Path]:
+    """Every per-run figure of :data:`RUN_FIGURES` into `out_dir` (stem.png), titled `title: ...`;
+    `supply_pressure_bar` (the plant's) goes to :func:`plot_pressures`."""
+    out_dir = Path(out_dir)
+    written = {}
+    for stem, (function, suffix) in RUN_FIGURES.items():
+        extra = {"supply_pressure_bar": supply_pressure_bar} if function is plot_pressures else {}
+        written[stem] = function(log, out_dir / f"{stem}.png", f"{title}: {suffix}", **extra)
+    return written
+
+
+def plot_comparison(logs: Mapping[str, RunLog], path: Path | str, title: str) -> Path:
+    """Controllers side by side on one scenario: reference and knee angles (top), errors (bottom)."""
+    figure = Figure(figsize=(8.0, 6.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    first = next(iter(logs.values()))
+    top.plot(first.time, np.degrees(first.reference), "--", color="k", label="reference", linewidth=1.0)
+    for name, log in logs.items():
+        top.plot(log.time, np.degrees(log.knee), label=controller_label(name), linewidth=1.1)
+        bottom.plot(log.time, np.degrees(log.knee - log.reference), label=controller_label(name), linewidth=0.9)
+    top.set_title(title)
+    top.set_ylabel("knee angle (deg)")
+    bottom.set_ylabel("error (deg)")
+    bottom.set_xlabel("time (s)")
+    bottom.axhline(0.0, color="k", linewidth=0.5)
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right")
+    return save_figure(figure, path)
+
+
+def plot_saturation(records: Sequence[Mapping[str, Any]], scenarios: Sequence[str], controllers: Sequence[str],
+                    path: Path | str, title: str) -> Path:
+    """Grouped bars, one group per scenario, one bar per controller: the % of ticks a valve
+    is saturated (top, with the 5 % line of the report's statements) and the range of the
+    PMA pressures, lowest to highest, against the supply pressure (bottom): saturated
+    valves with pressures far below the supply are limited by the valve area, not the
+    supply. Missing runs are left empty."""
+    by = {(r["scenario"], r["controller"]): r for r in records}
+    figure = Figure(figsize=(max(6.0, 1.1 * len(scenarios) + 2.0), 6.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    x = np.arange(len(scenarios))
+    width = 0.8 / max(1, len(controllers))
+
+    def values(key: str, controller: str, scale: float = 1.0) -> np.ndarray:
+        out = []
+        for s in scenarios:
+            v = by.get((s, controller), {}).get(key)
+            out.append(np.nan if v is None else scale * float(v))
+        return np.array(out)
+
+    supplies = set()
+    for j, c in enumerate(controllers):
+        offset = x + (j - (len(controllers) - 1) / 2.0) * width
+        color = f"C{j}"
+        saturated = values("duty_saturation_fraction", c, 100.0)
+        top.bar(offset, saturated, width, color=color, label=controller_label(c))
+        for xi, v in zip(offset, saturated):
+            if np.isfinite(v) and v >= 0.5:
+                top.text(xi, v + 1.0, f"{v:.0f}", ha="center", va="bottom", fontsize="x-small")
+        low, high = values("min_pressure_bar", c), values("peak_pressure_bar", c)
+        bottom.bar(offset, high - low, width, bottom=low, color=color, label=f"{controller_label(c)}: min to peak")
+        supplies.update(v for v in values("supply_pressure_bar", c) if np.isfinite(v))
+    for k, supply in enumerate(sorted(supplies)):
+        bottom.axhline(supply, color="k", linestyle="--", linewidth=0.8, label="supply" if k == 0 else None)
+    top.axhline(5.0, color="k", linestyle=":", linewidth=0.8, label="5 %")
+    top.set_title(title)
+    top.set_ylabel("valve saturated (% of ticks)")
+    top.set_ylim(0.0, 110.0)
+    top.set_yticks(np.arange(0.0, 101.0, 20.0))
+    bottom.set_ylabel("PMA pressure (bar gauge)")
+    bottom.set_ylim(0.0, max([6.0, *supplies]) * 1.1)
+    bottom.set_xticks(x, list(scenarios), rotation=25, ha="right")
+    for ax in (top, bottom):
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.legend(loc="upper left", fontsize="small")
+    return save_figure(figure, path)

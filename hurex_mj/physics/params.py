@@ -1,0 +1,129 @@
+"""Parameters of the twin: one frozen dataclass, every field with unit, range and source.
+
+``TwinParams()`` is the nominal device of the paper; ``TwinParams(shank_mass=6.0)`` or
+``TwinParams().replace(shank_mass=6.0)`` a variant. Every value is checked on
+construction and a bad one raises ``ValueError`` naming the field, its unit and its
+allowed range. :func:`parameter_table` renders the table used in the README.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from hurex_mj.core import units
+from hurex_mj.core.validation import check_number, range_text
+
+
+def _param(default: float, unit: str, low: float, high: float, source: str,
+           low_open: bool = False, high_open: bool = False) -> Any:
+    """A dataclass field carrying its unit, allowed range and source as metadata."""
+    return field(default=default, metadata={
+        "unit": unit, "low": low, "high": high, "low_open": low_open,
+        "high_open": high_open, "source": source})
+
+
+def _range_text(meta: dict) -> str:
+    return range_text(meta["low"], meta["high"], low_open=meta["low_open"], high_open=meta["high_open"])
+
+
+@dataclass(frozen=True)
+class TwinParams:
+    """Physical and numerical parameters of the HuREx knee twin (SI units unless stated)."""
+
+    shank_mass: float = _param(4.0, "kg", 0.0, 50.0, "assumed: shank + foot + device (issue #2)", low_open=True)
+    shank_length: float = _param(0.45, "m", 0.0, 1.0, "assumed: knee to sole (issue #2)", low_open=True)
+    knee_friction: float = _param(10.0, "N m s/rad", 0.0, 100.0, "paper eq 3, B = 10")
+    gravity: float = _param(9.81, "m/s^2", 0.0, 20.0, "standard gravity")
+    thigh_mass: float = _param(7.0, "kg", 0.0, 50.0, "assumed; only changes the hip torque, not the knee", low_open=True)
+    thigh_length: float = _param(0.42, "m", 0.0, 1.0, "assumed: hip to knee axis", low_open=True)
+    pulley_radius: float = _param(0.02, "m", 0.0, 0.2, "paper eq 6, r = 0.02", low_open=True)
+    initial_contraction: float = _param(0.015, "m", 0.0, 0.075, "x_i of eq 14 (issue #2 default)")
+    knee_limit: float = _param(1.5, "rad", 0.0, math.pi, "chosen: both PMAs stay within 0-25 % (see assets README)", low_open=True)
+    supply_pressure_bar: float = _param(6.0, "bar gauge", 0.0, 6.0, "Festo DMSP-40 maximum operating pressure", low_open=True)
+    atmosphere_pa: float = _param(units.ATMOSPHERE_PA, "Pa abs", 50_000.0, 120_000.0, "ISO 2533 standard atmosphere")
+    valve_area_max: float = _param(2.0e-6, "m^2", 0.0, 1.0e-4, "A_v(max) of eq 7 (issue #2 default)", low_open=True)
+    discharge_coefficient: float = _param(0.72, "-", 0.0, 1.0, "C_f of eq 7 (issue #2 default)", low_open=True)
+    critical_ratio: float = _param(0.528, "-", 0.0, 1.0, "C_r of eq 7; (2/(gamma+1))^(gamma/(gamma-1)) = 0.528 for air", low_open=True, high_open=True)
+    gamma: float = _param(1.4, "-", 1.0, 2.0, "ratio of specific heats of air", low_open=True)
+    gas_constant: float = _param(287.0, "J/(kg K)", 0.0, 10_000.0, "specific gas constant of air", low_open=True)
+    temperature: float = _param(293.15, "K", 0.0, 400.0, "supply air at 20 degC", low_open=True)
+    overpressure_margin_bar: float = _param(
+        2.0, "bar", 0.0, 10.0,
+        "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
+        "state is treated as impossible; a fast co-contracted release reaches +1.5 bar")
+    timestep: float = _param(0.001, "s", 0.0, 0.01, "chosen by the convergence study (README)", low_open=True)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _check_field(f.name, getattr(self, f.name), f.metadata)
+            object.__setattr__(self, f.name, float(getattr(self, f.name)))  # numpy scalars -> float
+        limit_max = self.zero_contraction_angle
+        if self.knee_limit >= limit_max:
+            raise ValueError(
+                f"knee_limit = {self.knee_limit:g} rad is outside the allowed range (0, {limit_max:.4f}) rad: "
+                f"beyond {limit_max:.4f} rad one PMA would reach negative contraction "
+                f"(pi/4 + initial_contraction/pulley_radius)")
+        c_max = self.initial_contraction + self.pulley_radius * (units.EQ14_OFFSET_RAD + self.knee_limit)
+        if c_max > units.PMA_REST_LENGTH_M * 0.25 + 1e-12:
+            raise ValueError(
+                f"knee_limit = {self.knee_limit:g} rad lets a PMA contract {100 * c_max / units.PMA_REST_LENGTH_M:.1f} % "
+                "of its rest length; the allowed range is 0-25 % (Festo DMSP maximum contraction): "
+                "reduce knee_limit, pulley_radius or initial_contraction")
+
+    def replace(self, **changes: float) -> "TwinParams":
+        """A copy with some fields changed (validated); unknown names raise ValueError."""
+        check_names(changes)
+        return dataclasses.replace(self, **changes)
+
+    # ---- derived quantities (eqs 2, 4 and 14) ----
+    @property
+    def knee_inertia(self) -> float:
+        """J = m L^2 / 3, kg m^2 (eq 2): uniform rod about its end."""
+        return self.shank_mass * self.shank_length ** 2 / 3.0
+
+    @property
+    def gravity_coefficient(self) -> float:
+        """G = L m g / 2, N m (eq 4)."""
+        return 0.5 * self.shank_length * self.shank_mass * self.gravity
+
+    @property
+    def supply_pa(self) -> float:
+        """Supply pressure, Pa absolute."""
+        return self.supply_pressure_bar * units.PA_PER_BAR + self.atmosphere_pa
+
+    @property
+    def zero_contraction_angle(self) -> float:
+        """|theta_k| at which one PMA reaches 0 % contraction, rad (from eq 14)."""
+        return units.EQ14_OFFSET_RAD + self.initial_contraction / self.pulley_radius
+
+    @property
+    def contraction_at_zero_angle(self) -> float:
+        """Both PMAs' contraction at theta_k = 0, m: x_i + r pi/4 (eq 14)."""
+        return self.initial_contraction + self.pulley_radius * units.EQ14_OFFSET_RAD
+
+
+def _check_field(name: str, value: Any, meta: dict) -> None:
+    check_number(name, value, meta["low"], meta["high"], meta["unit"], low_open=meta["low_open"],
+                 high_open=meta["high_open"])
+
+
+def check_names(changes: dict) -> None:
+    """Raise ValueError for keys that are not TwinParams fields, listing the valid ones."""
+    known = {f.name for f in dataclasses.fields(TwinParams)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {', '.join(sorted(known))}")
+
+
+def parameter_table(params: TwinParams | None = None) -> str:
+    """Markdown table of every parameter: name, value, unit, allowed range, source."""
+    params = params or TwinParams()
+    rows = ["| parameter | value | unit | allowed range | source |", "|---|---|---|---|---|"]
+    for f in dataclasses.fields(params):
+        meta = f.metadata
+        rows.append(f"| `{f.name}` | {getattr(params, f.name):g} | {meta['unit']} | "
+                    f"{_range_text(meta)} | {meta['source']} |")
+    return "\n".join(rows)

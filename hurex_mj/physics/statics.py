@@ -1,0 +1,33 @@
+"""Static equilibrium of the knee: the pressures that hold an angle with a given co-contraction."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hurex_mj.physics import pma
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.core.units import PMA_REST_LENGTH_M
+
+
+def holding_forces(params: TwinParams, knee: float, hip: float, mean_force: float) -> np.ndarray:
+    """Cable tensions (N) that hold `knee` rad at rest against gravity (eq 1 with zero rates).
+
+    F0 - F1 = G sin(theta_k + theta_h) / r and (F0 + F1) / 2 = `mean_force` N.
+    """
+    half_difference = params.gravity_coefficient * math.sin(knee + hip) / (2.0 * params.pulley_radius)
+    return np.array([mean_force + half_difference, mean_force - half_difference])
+
+
+def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_force: float) -> np.ndarray:
+    """Gauge pressures (bar) that hold `knee` rad at rest with mean cable tension `mean_force` N (eq 10, 14)."""
+    forces = holding_forces(params, knee, hip, mean_force)
+    if np.any(forces < 0.0):
+        raise ValueError(f"mean_force = {mean_force} N is too small to keep both cables in tension at "
+                         f"knee = {knee} rad: it must exceed {abs(forces[0] - forces[1]) / 2:.1f} N")
+    contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
+                                            pulley_radius=params.pulley_radius)
+    pct = contraction * 100.0 / PMA_REST_LENGTH_M
+    return np.asarray(kernel.pressure_bar(pct, forces))

@@ -1,0 +1,210 @@
+"""MuJoCo callbacks that put the pneumatics and the hip drive inside ``mj_step``.
+
+Per PMA actuator (state ``act = [air from supply kg, air to exhaust kg, pressure Pa abs]``):
+
+- ``mjcb_act_dyn`` writes ``act_dot``: the inlet and exhaust mass flows of eq 7 and the
+  pressure rate of eq 8 with V, V-dot from eqs 9 and 14;
+- ``mjcb_act_gain`` / ``mjcb_act_bias`` make the tendon force ``gain * P + bias``, the
+  inverse of eq 10 (linear in P); the actuator's ``forcerange`` [-1e5, 0] N removes any
+  pushing part, so a cable below its zero-force pressure is slack.
+
+``mjcb_control`` writes the hip drive torque that makes the hip follow the prescribed
+theta_h(t) (computed torque plus a stiff PD on the residual), and the external knee
+torques (patient, disturbances) into ``qfrc_applied`` of the knee dof, which it owns:
+a value written there by hand is overwritten; add knee torques as ``knee_loads``.
+
+Callbacks are process-wide C globals. They are installed only after compiling (MuJoCo
+#1014: compiling with a Python callback installed fails), only for the duration of a
+``with callbacks.installed():`` block, and restore the previous ones on exit or on an
+exception. For any model other than this twin's they behave as if not installed (they
+hand over to the previously installed callback or MuJoCo's default). The math in them
+is plain float arithmetic calling :mod:`hurex_mj.physics.pneumatic_kernel`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Callable, Iterator, Protocol, Sequence
+
+import mujoco
+
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.plant.model import KneeIndices
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.tasks.trajectories import Trajectory
+from hurex_mj.core.units import PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.plant.valves import ValveBank
+
+#: Bandwidth of the hip drive's residual PD loop, rad/s. The feed-forward is exact up to
+#: one step's lag in the actuator force, so the PD only removes drift; with a 1 ms Euler
+#: step kv dt = 0.4 keeps it well inside the explicit stability limit (kv dt < 2).
+HIP_DRIVE_BANDWIDTH = 200.0
+HIP_DRIVE_DAMPING_RATIO = 1.0
+
+_PERCENT_PER_M = 100.0 / PMA_REST_LENGTH_M
+
+
+class KneeLoad(Protocol):
+    """An external torque on the knee (patient, disturbance), N m, positive = flexion."""
+
+    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
+        ...
+
+
+class PneumaticCallbacks:
+    """The twin's callbacks, bound to one compiled model.
+
+    Constants are cached as Python floats; the callbacks touch only plain floats and
+    the mjData arrays by index.
+    """
+
+    def __init__(self, model: mujoco.MjModel, params: TwinParams, indices: KneeIndices,
+                 valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = ()) -> None:
+        self.model = model
+        self.valves = valves
+        self.hip = hip
+        self.knee_loads = tuple(knee_loads)
+        self._idx = indices
+        self._act_to_pma = {int(a): k for k, a in enumerate(indices.pma_actuators)}
+        self._contraction_ref = float(params.contraction_at_zero_angle)
+        self._p_supply = float(params.supply_pa)
+        self._p_atm = float(params.atmosphere_pa)
+        self._gamma = float(params.gamma)
+        self._r_gas = float(params.gas_constant)
+        self._temp = float(params.temperature)
+        self._cf = float(params.discharge_coefficient)
+        self._cr = float(params.critical_ratio)
+        self._choked, self._unchoked = kernel.flow_coefficients(self._gamma, self._r_gas, self._temp)
+        self._kp = HIP_DRIVE_BANDWIDTH ** 2
+        self._kv = 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH
+        #: Step bookkeeping: the control callback runs at the start of every mj_step (and of
+        #: every mj_forward). ``steps_seen`` is the number of consecutive timesteps, from
+        #: ``time_origin``, at whose start it ran; ``step_missed`` is set when it first runs
+        #: at a later timestep than the next expected one, i.e. some step went without the
+        #: callbacks. The twin compares both with the simulated time.
+        self.time_origin = 0.0
+        self.steps_seen = 0
+        self.step_missed = False
+        self._dt = float(params.timestep)
+        self._previous: dict[str, Callable | None] = {}
+        self._depth = 0
+
+    # ---- install / restore ----
+    @contextlib.contextmanager
+    def installed(self) -> Iterator["PneumaticCallbacks"]:
+        """Install the callbacks for the block; restore the previous ones afterwards.
+
+        Re-entrant: a nested block keeps the outer installation.
+        """
+        if self._depth == 0:
+            self._previous = {
+                "dyn": mujoco.get_mjcb_act_dyn(), "gain": mujoco.get_mjcb_act_gain(),
+                "bias": mujoco.get_mjcb_act_bias(), "control": mujoco.get_mjcb_control()}
+            mujoco.set_mjcb_act_dyn(self.act_dyn)
+            mujoco.set_mjcb_act_gain(self.act_gain)
+            mujoco.set_mjcb_act_bias(self.act_bias)
+            mujoco.set_mjcb_control(self.control)
+        self._depth += 1
+        try:
+            yield self
+        finally:
+            self._depth -= 1
+            if self._depth == 0:
+                mujoco.set_mjcb_act_dyn(self._previous["dyn"])
+                mujoco.set_mjcb_act_gain(self._previous["gain"])
+                mujoco.set_mjcb_act_bias(self._previous["bias"])
+                mujoco.set_mjcb_control(self._previous["control"])
+                self._previous = {}
+
+    @property
+    def active(self) -> bool:
+        """True while this object's callbacks are the installed ones."""
+        return self._depth > 0 and mujoco.get_mjcb_act_dyn() == self.act_dyn
+
+    # ---- fall-through for other models ----
+    def _other_actuator(self, key: str, default: float, m, d, i):
+        previous = self._previous.get(key)
+        return previous(m, d, i) if previous is not None else default
+
+    # ---- the physics ----
+    def act_dyn(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
+        """Write act_dot of PMA actuator i: [inlet kg/s, exhaust kg/s, dP/dt Pa/s]."""
+        pma = self._act_to_pma.get(i) if m is self.model else None
+        if pma is None:
+            return self._other_actuator("dyn", 0.0, m, d, i)
+        adr = self._idx.pma_act_adr[pma]
+        pressure = d.act[adr + 2]
+        contraction = self._contraction_ref - d.actuator_length[i]
+        inlet_area, exhaust_area = self.valves.areas(pma, d.ctrl[i])
+        cf, cr, g, ch, un = self._cf, self._cr, self._gamma, self._choked, self._unchoked
+        inflow = kernel.mass_flow(inlet_area, self._p_supply, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
+        outflow = kernel.mass_flow(exhaust_area, pressure, self._p_atm, cf, cr, g, ch, un) if exhaust_area > 0.0 else 0.0
+        volume = kernel.volume_m3(contraction)
+        volume_rate = -kernel.volume_slope_m2(contraction) * d.actuator_velocity[i]
+        d.act_dot[adr] = inflow
+        d.act_dot[adr + 1] = outflow
+        d.act_dot[adr + 2] = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow,
+                                                  g, self._r_gas, self._temp)
+        return 0.0
+
+    def act_gain(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
+        """d(tendon force)/d(P abs), N/Pa: -1/(slope of eq 10), the cable pulls (negative)."""
+        pma = self._act_to_pma.get(i) if m is self.model else None
+        if pma is None:
+            return self._other_actuator("gain", 1.0, m, d, i)
+        c_pct = (self._contraction_ref - d.actuator_length[i]) * _PERCENT_PER_M
+        return -1.0 / (PA_PER_BAR * kernel.eq10_slope_bar_per_n(c_pct))
+
+    def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
+        """Tendon force at P = 0 abs, N; with the gain, force = -(P_gauge_bar - offset)/slope."""
+        pma = self._act_to_pma.get(i) if m is self.model else None
+        if pma is None:
+            return self._other_actuator("bias", 0.0, m, d, i)
+        c_pct = (self._contraction_ref - d.actuator_length[i]) * _PERCENT_PER_M
+        return (kernel.eq10_offset_bar(c_pct) + self._p_atm / PA_PER_BAR) / kernel.eq10_slope_bar_per_n(c_pct)
+
+    def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Hip drive (computed torque) and external knee torques, before the actuation stage."""
+        if m is not self.model:
+            previous = self._previous.get("control")
+            if previous is not None:
+                previous(m, d)
+            return
+        step = int(round((d.time - self.time_origin) / self._dt))
+        if step == self.steps_seen:
+            self.steps_seen += 1
+        elif step > self.steps_seen:
+            self.step_missed = True
+        idx = self._idx
+        t = d.time
+        knee, knee_vel = d.qpos[idx.knee_qpos], d.qvel[idx.knee_dof]
+        knee_torque = 0.0
+        for load in self.knee_loads:
+            knee_torque += load.torque(t, knee, knee_vel)
+        d.qfrc_applied[idx.knee_dof] = knee_torque
+        d.ctrl[idx.hip_actuator] = self._hip_torque(d, knee_torque)
+
+    def restart_step_count(self, time: float, steps: int = 0) -> None:
+        """Step bookkeeping restarts: `steps` timesteps since `time` are accounted for."""
+        self.time_origin = time
+        self.steps_seen = steps
+        self.step_missed = False
+
+    def _hip_torque(self, d: mujoco.MjData, knee_torque: float) -> float:
+        """Torque that gives the hip the commanded acceleration, N m.
+
+        M [a_h, a_k]^T = f + [tau_h, 0]^T with f the bias, passive, applied, constraint and
+        actuator forces; the actuator and constraint forces are the previous step's (they
+        are computed after this callback), a one-step lag that the PD absorbs.
+        """
+        idx = self._idx
+        angle, velocity, acceleration = self.hip.state(d.time)
+        hip_cmd = (acceleration + self._kv * (velocity - d.qvel[idx.hip_dof])
+                   + self._kp * (angle - d.qpos[idx.hip_qpos]))
+        k, h = idx.knee_dof, idx.hip_dof
+        f_knee = (d.qfrc_passive[k] - d.qfrc_bias[k] + knee_torque + d.qfrc_actuator[k]
+                  + d.qfrc_constraint[k])
+        f_hip = d.qfrc_passive[h] - d.qfrc_bias[h]
+        m_hh, m_kk, m_hk = d.M[idx.hip_mass_diag], d.M[idx.knee_mass_diag], d.M[idx.hip_knee_mass]
+        knee_acc = (f_knee - m_hk * hip_cmd) / m_kk
+        return m_hh * hip_cmd + m_hk * knee_acc - f_hip

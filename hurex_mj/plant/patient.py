@@ -1,0 +1,79 @@
+"""A human knee inside the exoskeleton, as a knee load the controllers do not know about.
+
+``PatientKnee`` is a :class:`hurex_mj.plant.callbacks.KneeLoad`: ``KneeTwin(knee_loads=[patient])``.
+Its torque (N m, + = flexion, theta in rad with + = flexion, 0 = straight knee) is
+
+    tau = -k (theta - theta_rest) - c theta_dot                  passive tissue, linear range
+          + A_ext exp(-theta / s_ext)                            extension end stop (hyperextension)
+          - A_flex exp((theta - theta_flex) / s_flex)            flexion end stop
+          + spastic catch (velocity-dependent, above a threshold) + torque pulses
+
+| parameter | default | unit | source / status |
+|---|---|---|---|
+| `stiffness` k | 2.0 | N m/rad | assumption: order of the mid-range passive knee stiffness of relaxed adults (a few N m/rad; cf. Riener & Edrich 1999, J Biomech 32:539) |
+| `rest_angle` theta_rest | 0.35 | rad | assumption: relaxed knee rests flexed about 20 deg |
+| `damping` c | 0.3 | N m s/rad | assumption: passive knee damping, tenths of N m s/rad |
+| `extension_stop_torque` A_ext | 1.0 | N m | assumption: double-exponential end-range form of Riener & Edrich (1999), coefficients not theirs |
+| `extension_stop_scale` s_ext | 0.08 | rad | assumption (stiffens within ~5 deg of full extension) |
+| `flexion_stop_angle` theta_flex | 2.1 | rad | assumption (about 120 deg) |
+| `flexion_stop_torque` A_flex | 1.0 | N m | assumption |
+| `flexion_stop_scale` s_flex | 0.15 | rad | assumption |
+| `spasticity` | None | - | :class:`hurex_mj.plant.disturbances.Spasticity`: velocity-dependent resistance above a threshold speed, the clinical definition of spasticity (Lance 1980) |
+| `pulses` | () | - | :class:`hurex_mj.plant.disturbances.TorquePulse` s: voluntary or involuntary (spasm) torques |
+
+Every number is a stated assumption; scenarios set them explicitly. The model is frozen
+and stateless; its ``torque`` uses plain float math (it runs inside MuJoCo's step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hurex_mj.plant.disturbances import Spasticity, TorquePulse
+from hurex_mj.core.validation import check_number
+
+
+def _check(name: str, value: float, low: float, high: float, unit: str, low_open: bool = False) -> None:
+    check_number(name, value, low, high, unit, low_open=low_open)
+
+
+@dataclass(frozen=True)
+class PatientKnee:
+    """Passive knee tissue, end stops, an optional spastic catch and torque pulses (see module doc)."""
+
+    stiffness: float = 2.0
+    rest_angle: float = 0.35
+    damping: float = 0.3
+    extension_stop_torque: float = 1.0
+    extension_stop_scale: float = 0.08
+    flexion_stop_angle: float = 2.1
+    flexion_stop_torque: float = 1.0
+    flexion_stop_scale: float = 0.15
+    spasticity: Spasticity | None = None
+    pulses: tuple[TorquePulse, ...] = ()
+
+    def __post_init__(self) -> None:
+        _check("stiffness", self.stiffness, 0.0, 500.0, "N m/rad")
+        _check("rest_angle", self.rest_angle, -0.5, 2.5, "rad")
+        _check("damping", self.damping, 0.0, 50.0, "N m s/rad")
+        _check("extension_stop_torque", self.extension_stop_torque, 0.0, 100.0, "N m")
+        _check("extension_stop_scale", self.extension_stop_scale, 0.0, 1.0, "rad", low_open=True)
+        _check("flexion_stop_angle", self.flexion_stop_angle, 0.5, 3.0, "rad")
+        _check("flexion_stop_torque", self.flexion_stop_torque, 0.0, 100.0, "N m")
+        _check("flexion_stop_scale", self.flexion_stop_scale, 0.0, 1.0, "rad", low_open=True)
+        object.__setattr__(self, "pulses", tuple(self.pulses))
+
+    def passive_torque(self, knee: float, knee_velocity: float) -> float:
+        """Tissue torque without spasticity or pulses, N m."""
+        return (-self.stiffness * (knee - self.rest_angle) - self.damping * knee_velocity
+                + self.extension_stop_torque * math.exp(-knee / self.extension_stop_scale)
+                - self.flexion_stop_torque * math.exp((knee - self.flexion_stop_angle) / self.flexion_stop_scale))
+
+    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
+        total = self.passive_torque(knee, knee_velocity)
+        if self.spasticity is not None:
+            total += self.spasticity.torque(t, knee, knee_velocity)
+        for pulse in self.pulses:
+            total += pulse.torque(t, knee, knee_velocity)
+        return total

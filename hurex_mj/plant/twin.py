@@ -1,0 +1,334 @@
+"""KneeTwin: the HuREx knee plant (MuJoCo + pneumatics + sensors) behind a small API.
+
+Action (``step(valves=...)``): two signed valve duties, held for ``duration`` s.
+
+| index | PMA | duty u in [-1, 1] (clipped) |
+|---|---|---|
+| 0 | flexor (contracts as theta_k grows) | u > 0 inlet from supply, u < 0 exhaust |
+| 1 | extensor | same |
+
+Ground truth (attributes):
+
+| attribute | unit | meaning |
+|---|---|---|
+| `time` | s | simulated time |
+| `knee`, `knee_velocity` | rad, rad/s | theta_k, + = flexion (eq 1) |
+| `hip`, `hip_velocity` | rad, rad/s | theta_h, + = extension; theta_h + theta_k = 0 hangs vertically |
+| `pressures_bar` / `pressures_pa` | bar gauge / Pa abs, (2,) | PMA pressures |
+| `cable_forces` | N, (2,) | cable tensions (>= 0) |
+| `contractions` | m, (2,) | PMA contractions of eq 14 |
+| `air_used` | kg | air drawn from the supply since reset (both PMAs, net of back-flow) |
+| `air_exhausted` | kg | air vented to atmosphere since reset |
+
+``measure()`` returns the same quantities through the sensor layer (noise, quantisation,
+delay). A state no real device can be in (NaN, pressure at or below vacuum or more than
+``overpressure_margin_bar`` above the supply, contraction outside 0-25 %, a pushing cable,
+a MuJoCo warning) raises :class:`PhysicallyImpossibleState`. Pressure can physically
+exceed the supply a little: a closed or slowly venting PMA that is stretched fast is
+compressed (eq 8); the margin bounds that.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import numbers
+from typing import Iterator, Sequence
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from hurex_mj.physics import pma
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
+from hurex_mj.plant.model import build_mjcf, resolve_indices
+from hurex_mj.physics.params import TwinParams, check_names
+from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
+from hurex_mj.tasks.trajectories import Constant, Trajectory
+from hurex_mj.core.units import PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.core.validation import check_number
+from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
+
+#: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
+CONTRACTION_BOUNDS_M = (0.0, 0.25 * PMA_REST_LENGTH_M)
+
+
+class PhysicallyImpossibleState(RuntimeError):
+    """The simulated state left what the device can physically do."""
+
+
+class KneePhysics(mjcf.Physics):
+    """dm_control Physics of the knee with named accessors (ground truth).
+
+    Cable tensions are not offered here: MuJoCo's ``actuator_force`` is only right after a
+    step with the twin's callbacks; :attr:`KneeTwin.cable_forces` derives them from the state.
+    """
+
+    def knee_angle(self) -> float:
+        """theta_k, rad."""
+        return float(self.named.data.qpos["knee"][0])
+
+    def hip_angle(self) -> float:
+        """theta_h, rad."""
+        return float(self.named.data.qpos["hip"][0])
+
+    def pressures_pa(self) -> np.ndarray:
+        """PMA pressures (flexor, extensor), Pa absolute."""
+        adr = self.model.actuator_actadr[:2]
+        return np.asarray(self.data.act[adr + 2])
+
+
+class KneeTwin:
+    """The HuREx knee twin.
+
+    ``KneeTwin()`` is the nominal device; keyword overrides change parameters
+    (``KneeTwin(shank_mass=6.0)``), see :class:`hurex_mj.physics.params.TwinParams` for every name,
+    unit and range. ``hip`` is the prescribed hip trajectory (default: held at 0 rad),
+    ``valves`` the valve bank, ``sensors`` the sensor specification (default: ideal),
+    ``knee_loads`` external knee torques (patient model, disturbances), ``seed`` seeds the
+    sensor noise generator.
+    """
+
+    def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,
+                 valves: ValveBank | None = None, sensors: SensorSpec | None = None,
+                 knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, **overrides: float) -> None:
+        check_names(overrides)
+        self.params = (params or TwinParams()).replace(**overrides) if overrides else (params or TwinParams())
+        self.mjcf_model = build_mjcf(self.params)
+        self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
+        self.model: mujoco.MjModel = self.physics.model.ptr
+        self.data: mujoco.MjData = self.physics.data.ptr
+        self.indices = resolve_indices(self.model)
+        self.valves = valves or ProportionalValves(self.params.valve_area_max)
+        self.sensor_spec = sensors or SensorSpec.ideal()
+        self._seed = seed
+        self._callbacks = PneumaticCallbacks(self.model, self.params, self.indices, self.valves,
+                                             hip or Constant(0.0), knee_loads)
+        self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
+        self._time_at_reset = 0.0
+        self.reset()
+
+    # ---- lifecycle ----
+    def reset(self, knee: float = 0.0, pressures_bar: Sequence[float] = (2.0, 2.0), *,
+              knee_velocity: float = 0.0, seed: int | None = None) -> Measurement:
+        """Start at rest: knee angle (rad), PMA gauge pressures (bar), hip on its trajectory.
+
+        Re-seeds the sensor noise with `seed` (default: the constructor's seed), so a
+        reset run is reproducible bit for bit. Returns the first measurement.
+        """
+        p = self.params
+        _check_range("knee", knee, -p.knee_limit, p.knee_limit, "rad")
+        _check_range("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
+        pressures = tuple(pressures_bar)
+        if len(pressures) != 2:
+            raise ValueError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
+        for k, value in enumerate(pressures):
+            _check_range(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
+        mujoco.mj_resetData(self.model, self.data)
+        idx = self.indices
+        hip_angle, hip_velocity, _ = self._callbacks.hip.state(0.0)
+        self.data.qpos[idx.hip_qpos] = hip_angle
+        self.data.qvel[idx.hip_dof] = hip_velocity
+        self.data.qpos[idx.knee_qpos] = knee
+        self.data.qvel[idx.knee_dof] = knee_velocity
+        for k, adr in enumerate(idx.pma_act_adr):
+            self.data.act[adr + 2] = pressures[k] * PA_PER_BAR + p.atmosphere_pa
+        with self._callbacks.installed():
+            mujoco.mj_forward(self.model, self.data)
+        self._time_at_reset = self.data.time
+        self._callbacks.restart_step_count(self._time_at_reset)
+        rng = np.random.default_rng(self._seed if seed is None else seed)
+        self._sensors.reset(self.truth(), rng)
+        return self.measure()
+
+    @contextlib.contextmanager
+    def callbacks(self) -> Iterator["KneeTwin"]:
+        """Keep the twin's MuJoCo callbacks installed across many ``step`` calls (faster).
+
+        Also the way to step ``twin.model`` / ``twin.data`` with raw ``mujoco.mj_step``;
+        outside this block the callbacks are not installed and raw stepping would be wrong
+        (the twin detects it at its next ``step`` or ``measure`` and raises).
+        """
+        with self._callbacks.installed():
+            yield self
+
+    def step(self, valves: Sequence[float], duration: float | None = None) -> None:
+        """Hold the two valve duties (clipped to [-1, 1]) for `duration` s (default: one timestep).
+
+        `duration` is rounded to a whole number of timesteps and must be at least one.
+        """
+        duties = tuple(valves)
+        if len(duties) != 2:
+            raise ValueError(f"valves must be two duties in [-1, 1], got {valves!r}")
+        for k, u in enumerate(duties):
+            if isinstance(u, bool) or not isinstance(u, numbers.Real) or not math.isfinite(u):
+                raise ValueError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
+                                 "(values outside are clipped)")
+        dt = self.params.timestep
+        if duration is not None and not (math.isfinite(duration) and duration >= dt * (1.0 - 1e-9)):
+            raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s "
+                             f"(rounded to whole timesteps of {dt:g} s)")
+        n = 1 if duration is None else max(1, int(round(duration / dt)))
+        self._check_integrity()
+        for k, act_id in enumerate(self.indices.pma_actuators):
+            self.data.ctrl[act_id] = clip_duty(float(duties[k]))
+        with self._callbacks.installed():
+            try:
+                if self._sensors.needs_history:
+                    # Delayed channels need the truth of every physics step, not every call.
+                    for _ in range(n):
+                        mujoco.mj_step(self.model, self.data)
+                        self._check_physical()
+                        self._sensors.record(self.truth())
+                else:
+                    mujoco.mj_step(self.model, self.data, nstep=n)
+            except Exception:
+                # A callback raised mid-step (e.g. a knee load): keep the step counter
+                # consistent with the time so the twin stays usable after the error.
+                self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
+                raise
+        self._check_physical()
+
+    # ---- ground truth ----
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def knee(self) -> float:
+        return float(self.data.qpos[self.indices.knee_qpos])
+
+    @property
+    def knee_velocity(self) -> float:
+        return float(self.data.qvel[self.indices.knee_dof])
+
+    @property
+    def hip(self) -> float:
+        return float(self.data.qpos[self.indices.hip_qpos])
+
+    @property
+    def hip_velocity(self) -> float:
+        return float(self.data.qvel[self.indices.hip_dof])
+
+    @property
+    def pressures_pa(self) -> np.ndarray:
+        return np.array([self.data.act[a + 2] for a in self.indices.pma_act_adr])
+
+    @property
+    def pressures_bar(self) -> np.ndarray:
+        return (self.pressures_pa - self.params.atmosphere_pa) / PA_PER_BAR
+
+    @property
+    def cable_forces(self) -> np.ndarray:
+        """Cable tensions, N: the inverse of eq 10 at the current pressures and contractions.
+
+        The same law the actuator callbacks apply, evaluated from the state rather than read
+        from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
+        callbacks (which would leave MuJoCo's default gain 1 in ``actuator_force``).
+        """
+        return np.asarray(kernel.force_n(self.contractions * (100.0 / PMA_REST_LENGTH_M), self.pressures_bar))
+
+    @property
+    def contractions(self) -> np.ndarray:
+        """PMA contractions, m, eq 14 at the current knee angle.
+
+        From qpos rather than ``actuator_length``: after ``mj_step`` the latter still
+        holds the lengths at the start of the step (MuJoCo computes them before it
+        integrates), one timestep behind the pressures in ``act``.
+        """
+        p = self.params
+        return pma.contraction_from_knee(self.knee, initial_contraction=p.initial_contraction,
+                                         pulley_radius=p.pulley_radius)
+
+    @property
+    def duties(self) -> np.ndarray:
+        """The duties being applied (after clipping)."""
+        return np.array([self.data.ctrl[a] for a in self.indices.pma_actuators])
+
+    @property
+    def air_used_per_pma(self) -> np.ndarray:
+        """Air drawn from the supply by each PMA since reset, kg (net of back-flow)."""
+        return np.array([self.data.act[a] for a in self.indices.pma_act_adr])
+
+    @property
+    def air_used(self) -> float:
+        """Air drawn from the supply since reset, kg."""
+        return float(self.air_used_per_pma.sum())
+
+    @property
+    def air_exhausted_per_pma(self) -> np.ndarray:
+        """Air vented to atmosphere by each PMA since reset, kg."""
+        return np.array([self.data.act[a + 1] for a in self.indices.pma_act_adr])
+
+    @property
+    def air_exhausted(self) -> float:
+        return float(self.air_exhausted_per_pma.sum())
+
+    @property
+    def hip_torque(self) -> float:
+        """Torque the hip drive applies to follow theta_h(t), N m."""
+        return float(self.data.actuator_force[self.indices.hip_actuator])
+
+    @property
+    def hip_trajectory(self) -> Trajectory:
+        return self._callbacks.hip
+
+    def truth(self) -> Measurement:
+        """The ground truth in the layout of a measurement."""
+        return Measurement(time=self.time, knee=self.knee, knee_velocity=self.knee_velocity, hip=self.hip,
+                           cable_forces=self.cable_forces, pressures_bar=self.pressures_bar)
+
+    def measure(self) -> Measurement:
+        """Sensor readings now (noise, quantisation and delay per the SensorSpec)."""
+        self._check_integrity()
+        return self._sensors.read(self.truth())
+
+    # ---- checks ----
+    def _steps_since_reset(self) -> int:
+        return int(round((self.data.time - self._time_at_reset) / self.params.timestep))
+
+    def _check_integrity(self) -> None:
+        steps = self._steps_since_reset()
+        if self._callbacks.step_missed or self._callbacks.steps_seen < steps:
+            missing = max(steps - self._callbacks.steps_seen, 1)
+            raise RuntimeError(
+                f"the twin's model was stepped (at least {missing} time(s)) without its pneumatic callbacks "
+                "(MuJoCo would silently use gain 1, bias 0, act_dot 0); step through twin.step(), or call "
+                "mujoco.mj_step inside `with twin.callbacks():`")
+
+    def _check_physical(self) -> None:
+        """Raise PhysicallyImpossibleState if the state left what the device can do.
+
+        Plain float checks on the hot path; the message is built only on failure.
+        """
+        d, idx = self.data, self.indices
+        margin_pa = self.params.overpressure_margin_bar * PA_PER_BAR
+        p_max = self.params.supply_pa + margin_pa
+        lo, hi = CONTRACTION_BOUNDS_M
+        contractions = self.contractions
+        for k, adr in enumerate(idx.pma_act_adr):
+            pressure = d.act[adr + 2]
+            if not 0.0 < pressure <= p_max:  # also false for NaN
+                self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
+                                       f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
+            contraction = contractions[k]
+            if not lo <= contraction <= hi:
+                self._raise_impossible(f"PMA {k} contraction {contraction!r} m is outside [{lo}, {hi}] m (0-25 %)")
+            if d.actuator_force[idx.pma_actuators[k]] > 0.0:
+                self._raise_impossible(f"cable {k} pushes with {d.actuator_force[idx.pma_actuators[k]]!r} N")
+        if not (math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[1]) and math.isfinite(d.act.sum())):
+            self._raise_impossible(f"non-finite state: qpos {d.qpos}, qvel {d.qvel}, act {d.act}")
+        if d.warning.number.any():
+            self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
+
+    def _raise_impossible(self, what: str) -> None:
+        raise PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}")
+
+    def _warnings(self) -> dict[str, int]:
+        numbers = self.data.warning.number
+        return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n}
+
+
+def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:
+    check_number(name, value, low, high, unit)

@@ -1,0 +1,79 @@
+"""Valves between the supply, each PMA and the atmosphere.
+
+Per PMA, a fast 2/2 inlet valve from the supply and a 2/2 exhaust valve to atmosphere,
+driven by PWM; the paper treats the duty as a proportional orifice area (section 3.3).
+The twin's action per PMA is one signed duty u in [-1, 1]:
+
+| duty u | inlet area (m^2) | exhaust area (m^2) |
+|---|---|---|
+| u > 0 | u A_max | 0 |
+| u = 0 | 0 | 0 |
+| u < 0 | 0 | -u A_max |
+
+Duties outside [-1, 1] are clipped to it; a non-finite duty is an error (checked by the
+twin before stepping). A valve bank is any object with ``areas(pma_index, duty)``
+returning plain floats ``(inlet_area_m2, exhaust_area_m2)``; it is called inside
+MuJoCo's step, so it must be cheap and free of numpy. Scenarios replace or wrap the bank
+to inject faults (a weak or leaking valve, a stuck spool).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from hurex_mj.core.validation import check_number
+
+
+class ValveBank(Protocol):
+    """What the pneumatic callbacks need from the valves."""
+
+    def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
+        """(inlet area, exhaust area) in m^2 of PMA `pma_index` (0 flexor, 1 extensor) at `duty`."""
+        ...
+
+
+def clip_duty(duty: float) -> float:
+    """Clip a duty to [-1, 1] (plain float math)."""
+    return -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
+
+
+@dataclass(frozen=True)
+class ProportionalValves:
+    """The paper's valves: area proportional to PWM duty, |u| A_max.
+
+    ``area_scale`` (per PMA, 1 = nominal) models a weaker or partly blocked valve pair;
+    ``leak_area`` (per PMA, m^2) an exhaust leak that is always open.
+    """
+
+    max_area: float
+    area_scale: tuple[float, float] = (1.0, 1.0)
+    leak_area: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check_number("max_area", self.max_area, 0.0, unit="m^2", low_open=True)
+        for name, values in (("area_scale", self.area_scale), ("leak_area", self.leak_area)):
+            if len(values) != 2 or any(not (v >= 0.0) for v in values):
+                raise ValueError(f"{name} must be two values in [0, inf), got {values!r}")
+
+    def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
+        u = clip_duty(duty)
+        area = self.area_scale[pma_index] * self.max_area
+        leak = self.leak_area[pma_index]
+        if u >= 0.0:
+            return u * area, leak
+        return 0.0, leak - u * area
+
+
+@dataclass(frozen=True)
+class StuckValve:
+    """Wraps a bank so that PMA `pma_index` ignores its command and holds `stuck_duty`."""
+
+    base: ValveBank
+    pma_index: int
+    stuck_duty: float
+
+    def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
+        if pma_index == self.pma_index:
+            return self.base.areas(pma_index, self.stuck_duty)
+        return self.base.areas(pma_index, duty)

@@ -1,0 +1,113 @@
+"""A ``dm_env`` environment around the twin, for learning agents and external controllers.
+
+``env = hurex_mj.sim.env.load("nominal_sine")`` builds one from any scenario (by name or
+path): the scenario's plant, sensors, valves, patient and disturbances, and its
+reference as the task. The agent acts at the control rate (10 ms by default, zero-order
+hold) through the twin's public ``step``, so the physical-state checks stay on.
+
+Action: ``BoundedArray`` shape (2,), float64, in [-1, 1]: the signed valve duties of the
+flexor (0) and extensor (1) PMA (u > 0 fills from the supply, u < 0 exhausts).
+
+Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never ground truth):
+
+| key | shape | unit |
+|---|---|---|
+| `knee` | (1,) | rad, + = flexion |
+| `knee_velocity` | (1,) | rad/s |
+| `hip` | (1,) | rad, + = extension |
+| `cable_forces` | (2,) | N |
+| `pressures_bar` | (2,) | bar gauge |
+| `reference` | (4,) | desired knee angle rad, velocity rad/s, acceleration rad/s^2, prescribed hip angle rad |
+
+Reward per step: ``1 / (1 + (e / 1 deg)^2)`` with e the TRUE knee tracking error after
+the step (1 on the reference, 0.5 at 1 deg off). Discount 1. The episode lasts the
+scenario's run duration and starts, like every run, at rest at the reference's initial
+angle with the pressures that hold it at the default co-contraction (300 N).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from pathlib import Path
+
+import dm_env
+import numpy as np
+from dm_env import specs
+
+from hurex_mj.sim import scenario as scenarios
+from hurex_mj.sim.runner import reset_on_reference
+
+#: Tracking error at which the reward halves, rad (1 degree).
+REWARD_SCALE_RAD = math.radians(1.0)
+
+
+class KneeEnv(dm_env.Environment):
+    """The twin as a ``dm_env.Environment`` tracking a scenario's reference (see module doc)."""
+
+    def __init__(self, scenario: scenarios.Scenario, *, control_timestep: float = 0.01,
+                 duration: float | None = None) -> None:
+        setup = scenarios.build(scenario, scenario.run.controllers[0], duration=duration)
+        self.scenario = scenario
+        self.twin = setup.twin
+        self.reference = setup.reference
+        self.duration = setup.duration
+        dt = self.twin.params.timestep
+        steps = round(control_timestep / dt)
+        if steps < 1 or abs(steps * dt - control_timestep) > 1e-9:
+            raise ValueError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
+                             f"timesteps of {dt:g} s")
+        self.control_timestep = control_timestep
+        self._n_steps = int(round(self.duration / control_timestep))
+        self._step_index = 0
+        self._needs_reset = True
+
+    def reset(self) -> dm_env.TimeStep:
+        measurement = reset_on_reference(self.twin, self.reference)
+        self._step_index = 0
+        self._needs_reset = False
+        return dm_env.restart(self._observation(measurement))
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._needs_reset:
+            return self.reset()
+        duties = np.asarray(action, dtype=float).reshape(2)
+        self.twin.step(tuple(duties), self.control_timestep)
+        self._step_index += 1
+        measurement = self.twin.measure()
+        error = self.twin.knee - self.reference.sample(self.twin.time).angle
+        reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
+        if self._step_index >= self._n_steps:
+            self._needs_reset = True
+            return dm_env.termination(reward, self._observation(measurement))
+        return dm_env.transition(reward, self._observation(measurement))
+
+    def _observation(self, measurement) -> OrderedDict:
+        ref = self.reference.sample(measurement.time)
+        return OrderedDict(
+            knee=np.array([measurement.knee]), knee_velocity=np.array([measurement.knee_velocity]),
+            hip=np.array([measurement.hip]), cable_forces=np.asarray(measurement.cable_forces, float).copy(),
+            pressures_bar=np.asarray(measurement.pressures_bar, float).copy(),
+            reference=np.array([ref.angle, ref.velocity, ref.acceleration, ref.hip_angle]))
+
+    def action_spec(self) -> specs.BoundedArray:
+        return specs.BoundedArray((2,), np.float64, minimum=-1.0, maximum=1.0, name="valve_duties")
+
+    def observation_spec(self) -> OrderedDict:
+        shapes = {"knee": 1, "knee_velocity": 1, "hip": 1, "cable_forces": 2, "pressures_bar": 2, "reference": 4}
+        return OrderedDict((k, specs.Array((n,), np.float64, name=k)) for k, n in shapes.items())
+
+    def reward_spec(self) -> specs.BoundedArray:
+        return specs.BoundedArray((), np.float64, minimum=0.0, maximum=1.0, name="reward")
+
+
+def load(scenario: str | Path | scenarios.Scenario, **options) -> KneeEnv:
+    """A KneeEnv for a shipped scenario name, a scenario file path or a loaded Scenario."""
+    if not isinstance(scenario, scenarios.Scenario):
+        scenario = scenarios.load_scenario(scenario)
+    return KneeEnv(scenario, **options)
+
+
+def shipped_tasks() -> list[str]:
+    """The names of every shipped scenario, each usable as a task with :func:`load`."""
+    return sorted(path.stem for path in scenarios.shipped_scenarios())
