@@ -24,7 +24,7 @@ from __future__ import annotations
 import cmath
 import math
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 
 def _positive(name: str, value: float) -> float:

@@ -59,7 +59,7 @@ from __future__ import annotations
 import math
 
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter

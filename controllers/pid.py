@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hurex_mj.core import units
-from hurex_mj.core.validation import check_number, range_text
+from hurex_mj.core.fields import check_number, range_text
 
 
 def _param(default: float, unit: str, low: float, high: float, source: str,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")

@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass
 
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 
 def _check(name: str, value: float, low: float, high: float, unit: str, low_open: bool = False) -> None:

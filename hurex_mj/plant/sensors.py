@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
 from hurex_mj.tasks.trajectories import Constant, Trajectory
 from hurex_mj.core.units import PA_PER_BAR, PMA_REST_LENGTH_M
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.

@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 
 class ValveBank(Protocol):

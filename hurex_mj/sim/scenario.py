@@ -62,7 +62,7 @@ from hurex_mj.physics.params import TwinParams
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
 from hurex_mj.core.units import rad
-from hurex_mj.core.validation import range_text
+from hurex_mj.core.fields import range_text
 
 #: Mean cable tension of the initial state when the controller declares none, N
 #: (the same default as hurex_mj.sim.runner.DEFAULT_MEAN_FORCE_N, without importing MuJoCo).

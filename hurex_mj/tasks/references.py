@@ -31,7 +31,7 @@ from hurex_mj.core import conventions
 from hurex_mj.tasks import gait
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 from hurex_mj.tasks.trajectories import Constant, Fourier, Sine
 
 _DEG = math.pi / 180.0

@@ -16,7 +16,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from hurex_mj.core.validation import check_number
+from hurex_mj.core.fields import check_number
 
 
 class Trajectory(Protocol):
