@@ -20,7 +20,10 @@ $(DEPS_STAMP): pyproject.toml
 
 # The package itself is reinstalled (non-editable, no dependency changes) on every use,
 # so the tests always run against the installed layout, as a user gets it.
+# build/ is removed first: setuptools reuses it, and a module deleted from the source would
+# otherwise stay in the wheel.
 install: $(DEPS_STAMP)
+	rm -rf build
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --force-reinstall .
 
 paper: install

@@ -1,4 +1,4 @@
-"""Controllers for the HuREx knee twin, installed as ``hurex_mj.controllers``.
+"""Controllers for the HuREx knee twin, installed as ``hurex_mj.controllers`` (layer 4).
 
 | name | class | paper |
 |---|---|---|
@@ -7,35 +7,32 @@
 
 Both follow :class:`hurex_mj.controllers.base.Controller` (``sample_time``, ``reset()``,
 ``step(t, measurement, reference) -> (duty0, duty1)``), are built from the NOMINAL
-parameters only, and expose ``cocontraction_force`` (N) for the runner's initial state.
+parameters only and take their gains as a frozen :class:`FeedbackGains`.
 ``make_controller(name, nominal=None, **options)`` builds one by name; the options are
-the constructors' keywords (gains in ``impedance_pid.DEFAULTS``).
+the declared fields of :class:`FeedbackGains` (and of :class:`FeedforwardSettings` for
+``ff_pid``), listed by ``controller_options(name)``.
 """
 
 from __future__ import annotations
 
-import inspect
-
-from hurex_mj.physics.params import TwinParams
-
 from hurex_mj.controllers.base import Controller, ReferenceSample
-from hurex_mj.controllers.feedforward import FeedforwardPID
-from hurex_mj.controllers.impedance_pid import DEFAULTS, ImpedancePID
+from hurex_mj.controllers.feedforward import FeedforwardPID, FeedforwardSettings
+from hurex_mj.controllers.gains import DEFAULTS, FeedbackGains
+from hurex_mj.controllers.impedance_pid import ImpedancePID
+from hurex_mj.core.fields import Spec
+from hurex_mj.physics.params import TwinParams
 
 CONTROLLERS = {"pid": ImpedancePID, "ff_pid": FeedforwardPID}
 
 
+def controller_specs(name: str) -> dict[str, Spec]:
+    """Option name -> declaration of every option controller `name` accepts."""
+    return _lookup(name).option_specs()
+
+
 def controller_options(name: str) -> list[str]:
     """The keyword options controller `name` accepts."""
-    cls = _lookup(name)
-    names: list[str] = []
-    for klass in cls.__mro__:
-        if "__init__" not in vars(klass):
-            continue
-        for p in inspect.signature(klass.__init__).parameters.values():
-            if p.kind is p.KEYWORD_ONLY and p.name not in names:
-                names.append(p.name)
-    return names
+    return list(controller_specs(name))
 
 
 def _lookup(name: str):
@@ -60,5 +57,5 @@ def make_controller(name: str, nominal: TwinParams | None = None, **options) -> 
     return cls(nominal, **options)
 
 
-__all__ = ["CONTROLLERS", "make_controller", "controller_options", "ImpedancePID", "FeedforwardPID", "Controller",
-           "ReferenceSample", "DEFAULTS"]
+__all__ = ["CONTROLLERS", "make_controller", "controller_options", "controller_specs", "ImpedancePID",
+           "FeedforwardPID", "FeedbackGains", "FeedforwardSettings", "Controller", "ReferenceSample", "DEFAULTS"]

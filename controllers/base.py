@@ -10,33 +10,10 @@ twin's ground truth) and only the nominal model parameters they were built with.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Protocol
 
 from hurex_mj.plant.sensors import Measurement
-
-
-@dataclass(frozen=True)
-class ReferenceSample:
-    """Desired knee motion at one instant (twin convention, + = flexion).
-
-    | field | unit |
-    |---|---|
-    | angle | rad |
-    | velocity | rad/s |
-    | acceleration | rad/s^2 |
-    | jerk | rad/s^3 |
-    | hip_angle, hip_velocity, hip_acceleration, hip_jerk | rad, rad/s, rad/s^2, rad/s^3 (the prescribed hip input, known to the trainer) |
-    """
-
-    angle: float
-    velocity: float = 0.0
-    acceleration: float = 0.0
-    jerk: float = 0.0
-    hip_angle: float = 0.0
-    hip_velocity: float = 0.0
-    hip_acceleration: float = 0.0
-    hip_jerk: float = 0.0
+from hurex_mj.tasks.references import ReferenceSample
 
 
 class Controller(Protocol):
@@ -50,3 +27,6 @@ class Controller(Protocol):
     def step(self, t: float, measurement: Measurement, reference: ReferenceSample) -> tuple[float, float]:
         """Valve duties (flexor, extensor) in [-1, 1] for the next sample period."""
         ...
+
+
+__all__ = ["Controller", "ReferenceSample"]

@@ -43,14 +43,29 @@ from __future__ import annotations
 
 import math
 
-from hurex_mj.physics import pneumatic_kernel as kernel
-from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PMA_REST_LENGTH_M
+import dataclasses
+from dataclasses import dataclass
 
 from hurex_mj.controllers.base import ReferenceSample
+from hurex_mj.controllers.gains import FeedbackGains
 from hurex_mj.controllers.impedance_pid import ImpedancePID, split_torque_rate
+from hurex_mj.core.fields import Field, FieldError, Flag, Spec, check_declared, declare, declared
+from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.params import TwinParams
 
-_PERCENT_PER_M = 100.0 / PMA_REST_LENGTH_M
+
+@dataclass(frozen=True)
+class FeedforwardSettings:
+    """The feed-forward path's own settings (the feedback path's are FeedbackGains)."""
+
+    hip_coupling: bool = declare(True, Flag("measured: 25x lower gait RMSE with it (module docstring)"),
+                                 "include the hip coupling of the two-link leg that eq 1 leaves out")
+    lead: float | None = declare(None, Field("s", 0.0, 0.1, "ten sample times at most"),
+                                 "evaluate the model this far ahead (default: half a sample time)")
+
+    def __post_init__(self) -> None:
+        check_declared(self)
 
 
 class FeedforwardPID(ImpedancePID):
@@ -58,30 +73,33 @@ class FeedforwardPID(ImpedancePID):
 
     name = "ff_pid"
 
-    def __init__(self, nominal: TwinParams | None = None, *, hip_coupling: bool = True,
-                 lead: float | None = None, **feedback_options) -> None:
-        super().__init__(nominal, **feedback_options)
+    @classmethod
+    def option_specs(cls) -> dict[str, Spec]:
+        """Every option: the feedback gains and the feed-forward settings."""
+        return {**super().option_specs(), **declared(FeedforwardSettings)}
+
+    def __init__(self, nominal: TwinParams | None = None, gains: FeedbackGains | None = None, *,
+                 settings: FeedforwardSettings | None = None, **changes: object) -> None:
+        """As :class:`ImpedancePID`, plus `settings` (default :class:`FeedforwardSettings`);
+        `changes` may name any FeedbackGains or FeedforwardSettings field."""
+        own = {k: changes.pop(k) for k in list(changes) if k in declared(FeedforwardSettings)}
+        super().__init__(nominal, gains, **changes)
+        self.settings = dataclasses.replace(settings or FeedforwardSettings(), **own)
         p = self.nominal
-        self.hip_coupling = bool(hip_coupling)
-        self.lead = 0.5 * self.sample_time if lead is None else float(lead)
-        if not 0.0 <= self.lead <= 10.0 * self.sample_time:
-            raise ValueError(f"lead = {lead!r} s is outside the allowed range [0, {10 * self.sample_time:g}] s")
+        self.hip_coupling = self.settings.hip_coupling
+        self.lead = 0.5 * self.sample_time if self.settings.lead is None else self.settings.lead
+        if not self.lead <= 10.0 * self.sample_time:
+            allowed = f"[0, {10 * self.sample_time:g}] s"
+            raise FieldError("lead", self.settings.lead, allowed,
+                             f"lead = {self.settings.lead!r} s is outside the allowed range {allowed}")
         # Nominal constants as plain floats (the hot path uses no numpy).
         self._inertia = float(p.knee_inertia)
         self._friction = float(p.knee_friction)
         self._gravity = float(p.gravity_coefficient)
-        self._coupling = float(p.shank_mass * 0.5 * p.shank_length * p.thigh_length) if hip_coupling else 0.0
-        self._hip_inertia = self._inertia if hip_coupling else 0.0
+        self._coupling = float(p.shank_mass * 0.5 * p.shank_length * p.thigh_length) if self.hip_coupling else 0.0
+        self._hip_inertia = self._inertia if self.hip_coupling else 0.0
         self._xi = float(p.initial_contraction)
-        self._p_atm = float(p.atmosphere_pa)
-        self._p_supply = float(p.supply_pa)
-        self._gamma = float(p.gamma)
-        self._r_gas = float(p.gas_constant)
-        self._temp = float(p.temperature)
-        self._cf = float(p.discharge_coefficient)
-        self._cr = float(p.critical_ratio)
-        self._area_max = float(p.valve_area_max)
-        self._choked, self._unchoked = kernel.flow_coefficients(self._gamma, self._r_gas, self._temp)
+        self._air = p.pneumatics()
 
     def reset(self) -> None:
         super().reset()
@@ -93,11 +111,8 @@ class FeedforwardPID(ImpedancePID):
     def torque(self, angle: float, velocity: float, acceleration: float, hip_angle: float,
                hip_velocity: float, hip_acceleration: float) -> float:
         """Eq 1 (+ the hip coupling if enabled): the knee torque the reference needs, N m."""
-        tau = self._inertia * acceleration + self._friction * velocity + self._gravity * math.sin(angle + hip_angle)
-        if self._coupling:
-            tau += self._hip_inertia * hip_acceleration + self._coupling * (
-                hip_acceleration * math.cos(angle) + hip_velocity * hip_velocity * math.sin(angle))
-        return tau
+        return self.torque_and_rate(angle, velocity, acceleration, 0.0, hip_angle, hip_velocity,
+                                    hip_acceleration, 0.0)[0]
 
     def torque_and_rate(self, angle: float, velocity: float, acceleration: float, jerk: float,
                         hip_angle: float, hip_velocity: float, hip_acceleration: float,
@@ -119,33 +134,35 @@ class FeedforwardPID(ImpedancePID):
                  force_rate: float) -> tuple[float, float]:
         """(P Pa abs, m-dot kg/s) of one PMA holding `force` N (changing at `force_rate` N/s)
         at `contraction_m` m (changing at `contraction_rate` m/s): eqs 9, 10, 13."""
-        pct = contraction_m * _PERCENT_PER_M
-        pct_rate = contraction_rate * _PERCENT_PER_M
+        air = self._air
+        pct = contraction_m * PERCENT_PER_M
+        pct_rate = contraction_rate * PERCENT_PER_M
         slope = kernel.eq10_slope_bar_per_n(pct)
-        pressure = (kernel.eq10_offset_bar(pct) + slope * force) * PA_PER_BAR + self._p_atm
+        pressure = (kernel.eq10_offset_bar(pct) + slope * force) * PA_PER_BAR + air.atmosphere_pa
         pressure_rate = ((kernel.eq10_offset_rate(pct) + kernel.eq10_slope_rate(pct) * force) * pct_rate
                          + slope * force_rate) * PA_PER_BAR
         volume = kernel.volume_m3(contraction_m)
         volume_rate = kernel.volume_slope_m2(contraction_m) * contraction_rate
         flow = kernel.mass_flow_for_pressure_rate(pressure, pressure_rate, volume, volume_rate,
-                                                  self._gamma, self._r_gas, self._temp)
+                                                  air.gamma, air.gas_constant, air.temperature)
         return pressure, flow
 
     def duty_for_flow(self, pressure: float, flow: float) -> float:
         """Eq 12 with the branch by the sign of `flow`: the signed duty (clipped to [-1, 1])."""
+        air = self._air
         if flow > 0.0:
-            if pressure >= self._p_supply:
+            if pressure >= air.supply_pa:
                 return 1.0
-            lam = kernel.flow_function(self._p_supply, pressure, self._cf, self._cr, self._gamma,
-                                       self._choked, self._unchoked)
-            duty = flow / (lam * self._area_max)
+            lam = kernel.flow_function(air.supply_pa, pressure, air.discharge, air.critical_ratio, air.gamma,
+                                       air.choked, air.unchoked)
+            duty = flow / (lam * air.valve_area_max)
             return duty if duty < 1.0 else 1.0
         if flow < 0.0:
-            if pressure <= self._p_atm:
+            if pressure <= air.atmosphere_pa:
                 return -1.0
-            lam = kernel.flow_function(pressure, self._p_atm, self._cf, self._cr, self._gamma,
-                                       self._choked, self._unchoked)
-            duty = flow / (lam * self._area_max)
+            lam = kernel.flow_function(pressure, air.atmosphere_pa, air.discharge, air.critical_ratio, air.gamma,
+                                       air.choked, air.unchoked)
+            duty = flow / (lam * air.valve_area_max)
             return duty if duty > -1.0 else -1.0
         return 0.0
 

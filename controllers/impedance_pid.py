@@ -44,45 +44,22 @@ Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings o
    error gives the valve duty in [-1, 1] (derivative on the measurement through a
    first-order filter, back-calculation anti-windup, saturation).
 
-``cocontraction_force`` is F_n (N); the runner starts the plant at the static state with
-that mean tension (``runner.run(..., initial_mean_force=controller.cocontraction_force)``).
-The controller is built from the NOMINAL parameters (``nominal``); it never sees the
-plant's.
-
-The default gains (:data:`DEFAULTS`) are shared by both controllers and were tuned on
-the twin for the issue's targets on the paper's sine (force loop: kp k_f T ~ 0.36 at the
-~3,600 N/s per unit duty of a PMA filling from the 6 bar supply, ~0.13 when exhausting).
+``cocontraction_force`` is F_n (N). The controller is built from the NOMINAL parameters
+(``nominal``); it never sees the plant's. Its gains are a frozen
+:class:`~hurex_mj.controllers.gains.FeedbackGains` (declared there with units, ranges and
+sources), shared by both controllers.
 """
 
 from __future__ import annotations
 
-import math
-
-from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.fields import check_number
+import dataclasses
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
+from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names
 from hurex_mj.controllers.pid import PID
-
-#: Default gains, shared by both controllers (tuned on the twin, see the module docstring).
-DEFAULTS = {
-    "stiffness": 30.0,             # K, N m/rad
-    "damping": 2.0,                # D, N m s/rad
-    "integral_gain": 100.0,        # K_i, N m/(rad s)
-    "integral_limit": 20.0,        # N m, clamp of the integral torque (anti-windup)
-    "cocontraction_force": 300.0,  # F_n, N
-    "min_force": 30.0,             # N, lowest cable force reference
-    "force_kp": 0.01,              # duty per N
-    "force_ki": 0.01,              # duty per N s
-    "force_kd": 0.0,               # duty s per N
-    "force_filter_time": 0.02,     # s, derivative filter of the force PIDs
-    "estimator_bandwidth": 12.0,   # rad/s, knee tracking filter
-    "estimator_damping": 1.0,
-}
-
-VELOCITY_SOURCES = ("estimate", "sensor")
-
+from hurex_mj.core.fields import Spec, declared
+from hurex_mj.physics.params import TwinParams
 
 def split_torque(tau: float, radius: float, mean_force: float, min_force: float) -> tuple[float, float]:
     """Cable forces (flexor, extensor), N, giving torque `tau` N m over the pulley `radius` m.
@@ -110,54 +87,38 @@ def split_torque_rate(tau: float, tau_rate: float, radius: float, mean_force: fl
     return min_force, min_force - tau / radius, 0.0, -tau_rate / radius
 
 
-def _check_gain(name: str, value: float, low: float = 0.0, low_open: bool = False) -> float:
-    return check_number(name, value, low, math.inf, low_open=low_open)
-
-
 class ImpedancePID:
     """Impedance (PID on the knee angle) -> cable forces -> one force PID per PMA -> valve duties."""
 
     name = "pid"
 
-    def __init__(self, nominal: TwinParams | None = None, *, sample_time: float = 0.01,
-                 stiffness: float = DEFAULTS["stiffness"], damping: float = DEFAULTS["damping"],
-                 integral_gain: float = DEFAULTS["integral_gain"],
-                 integral_limit: float = DEFAULTS["integral_limit"],
-                 cocontraction_force: float = DEFAULTS["cocontraction_force"],
-                 min_force: float = DEFAULTS["min_force"],
-                 force_kp: float = DEFAULTS["force_kp"], force_ki: float = DEFAULTS["force_ki"],
-                 force_kd: float = DEFAULTS["force_kd"], force_filter_time: float = DEFAULTS["force_filter_time"],
-                 estimator_bandwidth: float = DEFAULTS["estimator_bandwidth"],
-                 estimator_damping: float = DEFAULTS["estimator_damping"],
-                 velocity_source: str = "estimate", anti_windup: str = "back_calculation") -> None:
+    @classmethod
+    def option_specs(cls) -> dict[str, Spec]:
+        """Every option this controller takes (name -> declaration): the feedback gains."""
+        return declared(FeedbackGains)
+
+    def __init__(self, nominal: TwinParams | None = None, gains: FeedbackGains | None = None,
+                 **gain_changes: object) -> None:
+        """`nominal`: the model the controller is built with (default: the paper's);
+        `gains`: the feedback gains (default :class:`FeedbackGains`), with `gain_changes`
+        (any FeedbackGains field by name) applied on top."""
         self.nominal = nominal or TwinParams()
-        self.sample_time = _check_gain("sample_time", sample_time, 0.0, low_open=True)
-        self.stiffness = _check_gain("stiffness", stiffness)
-        self.damping = _check_gain("damping", damping)
-        self.integral_gain = _check_gain("integral_gain", integral_gain)
-        self.integral_limit = _check_gain("integral_limit", integral_limit)
-        self.min_force = _check_gain("min_force", min_force, 0.0, low_open=True)
-        self.cocontraction_force = _check_gain("cocontraction_force", cocontraction_force)
-        if self.cocontraction_force <= self.min_force:
-            raise ValueError(f"cocontraction_force = {cocontraction_force!r} N is outside the allowed range "
-                             f"({self.min_force:g}, inf) N: it must exceed min_force")
-        if velocity_source not in VELOCITY_SOURCES:
-            raise ValueError(f"velocity_source = {velocity_source!r}; valid: {', '.join(VELOCITY_SOURCES)}")
-        self.velocity_source = velocity_source
+        unknown = sorted(set(gain_changes) - set(gain_names()))
+        if unknown:
+            raise TypeError(f"unexpected option(s) {', '.join(unknown)}")
+        self.gains = dataclasses.replace(gains or FeedbackGains(), **gain_changes)
+        g = self.gains
+        self.sample_time = g.sample_time
+        self.stiffness, self.damping = g.stiffness, g.damping
+        self.integral_gain, self.integral_limit = g.integral_gain, g.integral_limit
+        self.min_force, self.cocontraction_force = g.min_force, g.cocontraction_force
+        self.velocity_source = g.velocity_source
         self.radius = float(self.nominal.pulley_radius)
-        self.estimator = TrackingFilter(_check_gain("estimator_bandwidth", estimator_bandwidth, 0.0, True),
-                                        self.sample_time, damping=_check_gain("estimator_damping",
-                                                                              estimator_damping, 0.0, True))
+        self.estimator = TrackingFilter(g.estimator_bandwidth, self.sample_time, damping=g.estimator_damping)
         self.force_pids = tuple(
-            PID(force_kp, force_ki, force_kd, sample_time=self.sample_time,
-                derivative_filter_time=force_filter_time, output_limits=(-1.0, 1.0), anti_windup=anti_windup)
+            PID(g.force_kp, g.force_ki, g.force_kd, sample_time=self.sample_time,
+                derivative_filter_time=g.force_filter_time, output_limits=(-1.0, 1.0), anti_windup=g.anti_windup)
             for _ in range(2))
-        self.gains = {"stiffness": self.stiffness, "damping": self.damping,
-                      "integral_gain": self.integral_gain, "integral_limit": self.integral_limit,
-                      "cocontraction_force": self.cocontraction_force, "min_force": self.min_force,
-                      "force_kp": force_kp, "force_ki": force_ki, "force_kd": force_kd,
-                      "force_filter_time": force_filter_time, "estimator_bandwidth": estimator_bandwidth,
-                      "estimator_damping": estimator_damping}
         self.reset()
 
     def reset(self) -> None:
@@ -209,4 +170,4 @@ class ImpedancePID:
         return u0, u1
 
 
-__all__ = ["ImpedancePID", "DEFAULTS", "split_torque", "split_torque_rate", "VELOCITY_SOURCES"]
+__all__ = ["ImpedancePID", "FeedbackGains", "DEFAULTS", "split_torque", "split_torque_rate", "VELOCITY_SOURCES"]

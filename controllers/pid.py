@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import math
 
+from hurex_mj.controllers.gains import ANTI_WINDUP
 from hurex_mj.core.fields import check_number
-
-ANTI_WINDUP = ("back_calculation", "conditional", "none")
 
 
 class PID:

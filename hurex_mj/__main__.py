@@ -1,10 +1,10 @@
-"""``python -m hurex_mj``: the ``hurex-mj`` command line (see :mod:`hurex_mj.cli.commands`)."""
+"""``python -m hurex_mj``: the ``hurex-mj`` command line (see :mod:`hurex_mj.cli.app`)."""
 
 from __future__ import annotations
 
 import sys
 
-from hurex_mj.cli.commands import main
+from hurex_mj.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import subprocess
 import tempfile
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from hurex_mj import cli
-from hurex_mj.experiments.pipeline import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
+from hurex_mj.experiments import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.sim.scenario import shipped_scenarios
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -133,7 +134,7 @@ def test_paper_option_errors_name_the_option_and_the_allowed_values(tmp_path, ca
 
 
 def test_paper_video_without_gl_fails_before_any_run(tmp_path, monkeypatch, capsys):
-    from hurex_mj.video import legacy as video
+    from hurex_mj import video
 
     monkeypatch.setattr(video, "gl_available", lambda: (False, "cannot create an OpenGL context (MUJOCO_GL=egl): "
                                                                "EGLError: no display"))
@@ -148,7 +149,7 @@ def test_paper_video_without_gl_fails_before_any_run(tmp_path, monkeypatch, caps
 
 @pytest.fixture(scope="module")
 def gl():
-    from hurex_mj.video import legacy as video
+    from hurex_mj import video
 
     ok, why = video.gl_available()
     if not ok:
@@ -165,8 +166,6 @@ def mp4_frames(path: Path) -> tuple[int, tuple[int, int]]:
 
 
 def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path):
-    from hurex_mj.video.legacy import expected_frames
-
     out = tmp_path / "paper"
     result = hurex("paper", "--video", "--duration", "0.5", "--scenario", "nominal_sine", "--out", str(out),
                    "--workers", "2")
@@ -177,7 +176,9 @@ def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path)
     for controller in PAPER_CONTROLLERS:
         path = out / "nominal_sine" / controller / "video.mp4"
         frames, size = mp4_frames(path)
-        assert frames == expected_frames(0.5, 25.0) == records[controller]["video_frames"]
+        # frames of a 0.5 s run at 25 fps: floor(T * fps + 1e-6 s * fps) + 1, the recorder's clock
+        # (hurex_mj.video.recorder.frames_due, 1e-6 s its tolerance on sums of timesteps)
+        assert frames == math.floor(0.5 * 25.0 + 1e-6 * 25.0) + 1 == records[controller]["video_frames"]
         assert size == (480, 360) and records[controller]["video_size"] == "480x360"
         assert records[controller]["duration_s"] == pytest.approx(0.5)
         assert f"](nominal_sine/{controller}/video.mp4)" in report
@@ -189,8 +190,7 @@ def test_paper_video_one_run_per_controller_linked_from_the_report(gl, tmp_path)
 def test_paper_video_options_and_the_run_is_the_recorded_one(gl, tmp_path, monkeypatch):
     """--video-size/--video-fps are honoured, and the metrics come from the recorded run: one simulation per run."""
     import hurex_mj.sim.runner
-    from hurex_mj.sim.runner import RunLog
-    from hurex_mj.video.legacy import expected_frames
+    from hurex_mj.sim.runlog import RunLog
 
     real_run, calls = hurex_mj.sim.runner.run, []
 
@@ -206,7 +206,8 @@ def test_paper_video_options_and_the_run_is_the_recorded_one(gl, tmp_path, monke
     assert calls == [True, True]  # one run per controller, each the recorded one
     for controller in PAPER_CONTROLLERS:
         frames, size = mp4_frames(out / "torque_disturbance" / controller / "video.mp4")
-        assert frames == expected_frames(0.5, 10.0) and size == (160, 120)
+        # frames of a 0.5 s run at 10 fps: floor(T * fps + 1e-6 s * fps) + 1, as above
+        assert frames == math.floor(0.5 * 10.0 + 1e-6 * 10.0) + 1 and size == (160, 120)
         log = RunLog.load_npz(out / "torque_disturbance" / controller / "log.npz")
         assert log.time[-1] == pytest.approx(0.5)
 
@@ -364,7 +365,7 @@ def test_bad_duration_option_is_rejected_with_range(capsys):
 @pytest.mark.slow
 def test_full_paper_set_meets_the_targets(tmp_path):
     """The issue's targets on the full-length paper set (see REPORT.md for the numbers)."""
-    from hurex_mj.experiments.pipeline import evaluate_targets
+    from hurex_mj.experiments import evaluate_targets
 
     out = tmp_path / "paper"
     result = hurex("paper", "--set", "paper", "--out", str(out))

@@ -266,9 +266,9 @@ def reference_pressures_pa(ref, fn):
 
 @pytest.mark.parametrize("kind, options, duration, fn, tolerance_bar", [
     ("sine", {}, 20.0, 300.0, 0.002),
-    ("step", {"amplitude_deg": 20.0, "rise_time": 1.5}, 3.0, 300.0, 0.002),
-    ("step", {"amplitude_deg": 20.0, "rise_time": 1.5}, 3.0, 120.0, 0.002),  # one cable at min_force
-    ("chirp", {"end_frequency": 0.3, "duration": 20.0}, 20.0, 300.0, 0.005),
+    ("step", {"amplitude_deg": 20.0, "rise_time_s": 1.5}, 3.0, 300.0, 0.002),
+    ("step", {"amplitude_deg": 20.0, "rise_time_s": 1.5}, 3.0, 120.0, 0.002),  # one cable at min_force
+    ("chirp", {"end_frequency_hz": 0.3, "duration_s": 20.0}, 20.0, 300.0, 0.005),
 ])
 def test_feedforward_duties_drive_the_forward_model_along_the_reference_pressures(kind, options, duration, fn,
                                                                                   tolerance_bar):
@@ -333,7 +333,7 @@ def test_feedforward_branches_by_the_sign_of_the_mass_flow():
 def test_feedforward_mass_flow_matches_eq13_with_finite_difference_rates():
     """m-dot = P-dot V / (gamma R T) + P V-dot / (R T) with P-dot, V-dot from finite differences
     of eq 10 / eq 9 along the reference (checks the analytic derivatives of eq 10)."""
-    ref = make_reference("step", amplitude_deg=15.0, rise_time=0.8)
+    ref = make_reference("step", amplitude_deg=15.0, rise_time_s=0.8)
     ctrl = FeedforwardPID(NOMINAL, lead=0.0)
     fn, eps = ctrl.cocontraction_force, 1e-5
     for t in (1.1, 1.3, 1.5, 1.7):
@@ -360,7 +360,7 @@ def test_feedforward_torque_matches_mujoco_inverse_dynamics_with_moving_hip(clea
     data = mujoco.MjData(model)
     hip = model.joint("hip")
     knee = model.joint("knee")
-    ref = make_reference("gait", stride_period=2.0)
+    ref = make_reference("gait", stride_period_s=2.0)
     with_coupling, without = FeedforwardPID(NOMINAL), FeedforwardPID(NOMINAL, hip_coupling=False)
     worst_with, worst_without = 0.0, 0.0
     for t in np.linspace(0.0, 2.0, 41):
@@ -378,7 +378,7 @@ def test_feedforward_torque_matches_mujoco_inverse_dynamics_with_moving_hip(clea
 
 
 def test_feedforward_torque_rate_is_the_time_derivative_of_the_torque():
-    ref = make_reference("gait", stride_period=3.0)
+    ref = make_reference("gait", stride_period_s=3.0)
     ctrl = FeedforwardPID(NOMINAL)
     h = 1e-5
     for t in (0.3, 1.1, 2.2):
@@ -397,7 +397,8 @@ def test_feedforward_torque_rate_is_the_time_derivative_of_the_torque():
 def test_controllers_built_for_a_perturbed_plant_keep_the_nominal_model():
     """A scenario that changes the plant (+50 % shank mass) builds the twin with it and the
     controllers without it: their torque is eq 1 with the nominal J and G."""
-    from hurex_mj.sim.scenario import build, load_scenario
+    from hurex_mj.sim.build import build
+    from hurex_mj.sim.scenario import load_scenario
 
     setup = build(load_scenario("shank_mass_plus50"), "ff_pid", duration=0.1)
     assert setup.twin.params.shank_mass == pytest.approx(6.0)

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from hurex_mj.analysis import report
-from hurex_mj.experiments.pipeline import (EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET, SET_CHOICES, PaperResult,
+from hurex_mj.experiments import (EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET, SET_CHOICES, PaperResult,
                                   select_scenarios, set_of, set_scenarios)
 from hurex_mj.sim.scenario import load_scenario
 
@@ -132,7 +132,7 @@ def test_report_of_the_extended_set_alone(tmp_path):
 def test_a_subset_run_keeps_the_other_records_of_the_folder(tmp_path):
     """Running one scenario into a folder that holds another's results keeps both in
     metrics.json (the issue: bad input or a later run loses no results already written)."""
-    from hurex_mj.experiments.pipeline import run_paper
+    from hurex_mj.experiments import run_paper
 
     run_paper(tmp_path, duration=0.2, scenarios=["nominal_sine"], figures=False, stream=None)
     run_paper(tmp_path, duration=0.2, scenarios=["friction_plus50"], figures=False, stream=None)

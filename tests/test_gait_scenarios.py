@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from hurex_mj.sim import build as builds
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.tasks.trajectories import sample
@@ -13,7 +14,7 @@ from hurex_mj.tasks.trajectories import sample
 
 def _run(name: str, controller: str, duration: float | None = None):
     sc = scenarios.load_scenario(name)
-    setup = scenarios.build(sc, controller, duration=duration)
+    setup = builds.build(sc, controller, duration=duration)
     hip_error = []
 
     def on_tick(twin, ref):
@@ -40,8 +41,8 @@ def test_gait_reference_is_the_measured_gait_in_twin_angles():
     """The gait scenario's references, converted back to anatomy, are the data's mean gait
     at heel strike (Olshen 1989 means in shared/data/README.md: hip 42.7, knee 13.0 deg at
     2.5 % of the stride; the knee peaks 73.9 deg at 72.5 %)."""
-    ref = scenarios.make_reference(scenarios.load_scenario("gait_slow_16s"))
-    stride = ref.stride_period
+    ref = builds.make_reference(scenarios.load_scenario("gait_slow_16s"))
+    stride = ref.stride_period_s
     s = ref.sample(0.025 * stride)
     assert -math.degrees(s.hip_angle) == pytest.approx(42.7, abs=1.0)   # theta_h = -hip flexion
     assert math.degrees(s.angle) == pytest.approx(13.0, abs=1.0)        # theta_k = knee flexion

@@ -16,10 +16,10 @@ from hurex_mj.tasks.trajectories import Constant
 CASES = {
     "sine": {},
     "sine_hip": {"hip_flexion_deg": 30.0, "offset_deg": 5.0, "phase_deg": 40.0},
-    "step": {"amplitude_deg": 25.0, "rise_time": 0.7, "start_time": 0.4},
-    "chirp": {"start_frequency": 0.1, "end_frequency": 2.0, "duration": 10.0},
+    "step": {"amplitude_deg": 25.0, "rise_time_s": 0.7, "start_s": 0.4},
+    "chirp": {"start_frequency_hz": 0.1, "end_frequency_hz": 2.0, "duration_s": 10.0},
     "gait": {},
-    "gait_slow": {"stride_period": 12.0, "phase": 0.3, "knee_scale": 0.5},
+    "gait_slow": {"stride_period_s": 12.0, "phase": 0.3, "knee_scale": 0.5},
 }
 
 
@@ -56,7 +56,7 @@ def test_every_reference_gives_samples_a_hip_and_a_duration(case):
 def test_sine_defaults_are_the_papers_experiment():
     ref = make_reference("sine")
     assert isinstance(ref, SineReference)
-    assert ref.period == 20.0 and ref.duration == 60.0
+    assert ref.period_s == 20.0 and ref.duration == 60.0
     assert ref.sample(0.0).angle == 0.0
     assert ref.sample(5.0).angle == pytest.approx(math.radians(10.0))
     assert ref.sample(15.0).angle == pytest.approx(math.radians(-10.0))
@@ -72,7 +72,7 @@ def test_sine_is_about_the_hanging_position_for_a_flexed_hip():
 
 
 def test_step_is_smooth_and_reaches_its_target():
-    ref = make_reference("step", amplitude_deg=15.0, rise_time=0.5, start_time=1.0, hold=2.0)
+    ref = make_reference("step", amplitude_deg=15.0, rise_time_s=0.5, start_s=1.0, hold_s=2.0)
     assert isinstance(ref, StepReference)
     assert ref.duration == pytest.approx(3.5)
     assert ref.sample(0.9) == ReferenceSample(angle=0.0)
@@ -87,7 +87,7 @@ def test_step_is_smooth_and_reaches_its_target():
 
 
 def test_chirp_starts_at_its_start_frequency_and_ends_at_its_end_frequency():
-    ref = make_reference("chirp", amplitude_deg=10.0, start_frequency=0.2, end_frequency=1.0, duration=20.0)
+    ref = make_reference("chirp", amplitude_deg=10.0, start_frequency_hz=0.2, end_frequency_hz=1.0, duration_s=20.0)
     assert isinstance(ref, ChirpReference)
     a = math.radians(10.0)
 
@@ -107,7 +107,7 @@ def test_chirp_starts_at_its_start_frequency_and_ends_at_its_end_frequency():
 def test_gait_reference_is_the_fit_in_the_twin_convention():
     ref = make_reference("gait")
     assert isinstance(ref, GaitReference)
-    assert ref.stride_period == 1.1 and ref.duration == pytest.approx(11.0)
+    assert ref.stride_period_s == 1.1 and ref.duration == pytest.approx(11.0)
     hip_fit, knee_fit = gait.gait_fit()
     for phase in (0.025, 0.3, 0.725, 0.9):
         s = ref.sample(phase * 1.1)
@@ -119,10 +119,10 @@ def test_gait_reference_is_the_fit_in_the_twin_convention():
 
 
 def test_gait_phase_and_knee_scale():
-    base = make_reference("gait", stride_period=2.0)
-    shifted = make_reference("gait", stride_period=2.0, phase=0.25)
+    base = make_reference("gait", stride_period_s=2.0)
+    shifted = make_reference("gait", stride_period_s=2.0, phase=0.25)
     assert shifted.sample(0.0).angle == pytest.approx(base.sample(0.5).angle)
-    half = make_reference("gait", stride_period=2.0, knee_scale=0.5)
+    half = make_reference("gait", stride_period_s=2.0, knee_scale=0.5)
     mean = gait.gait_fit()[1].a0
     assert math.degrees(half.sample(0.7).angle) - mean == pytest.approx(
         0.5 * (math.degrees(base.sample(0.7).angle) - mean))
@@ -137,12 +137,12 @@ def test_factory_lists_kinds_and_options():
 
 
 @pytest.mark.parametrize("kind, option, value, message", [
-    ("sine", "period", 0.0, r"period = 0.0 s is outside the allowed range \(0, 3600\] s"),
+    ("sine", "period_s", 0.0, r"period_s = 0.0 s is outside the allowed range \(0, 3600\] s"),
     ("sine", "amplitude_deg", 95.0, r"amplitude_deg = 95.0 deg is outside the allowed range \[0, 80\] deg"),
     ("sine", "cycles", -1.0, "cycles"),
-    ("step", "rise_time", 0.0, "rise_time"),
-    ("chirp", "end_frequency", 20.0, "end_frequency"),
-    ("gait", "stride_period", 0.1, r"stride_period = 0.1 s is outside the allowed range \[0.5, 60\] s"),
+    ("step", "rise_time_s", 0.0, "rise_time_s"),
+    ("chirp", "end_frequency_hz", 20.0, "end_frequency_hz"),
+    ("gait", "stride_period_s", 0.1, r"stride_period_s = 0.1 s is outside the allowed range \[0.5, 60\] s"),
     ("gait", "harmonics", 2.5, "harmonics"),
     ("gait", "knee_scale", 1.5, "knee_scale"),
     ("sine", "hip_flexion_deg", 150.0, "hip_flexion_deg"),
@@ -158,3 +158,16 @@ def test_references_must_stay_in_the_knee_range():
         make_reference("sine", amplitude_deg=50.0, offset_deg=50.0)
     with pytest.raises(ValueError, match="outside the twin's knee range"):
         make_reference("step", amplitude_deg=80.0, initial_deg=20.0)
+
+
+@pytest.mark.parametrize("kind, old, new, value", [
+    ("sine", "period", "period_s", 12.0), ("step", "start_time", "start_s", 2.0), ("step", "hold", "hold_s", 1.0),
+    ("chirp", "duration", "duration_s", 30.0), ("gait", "stride_period", "stride_period_s", 4.0),
+])
+def test_deprecated_option_names_still_work_with_a_warning(kind, old, new, value):
+    with pytest.warns(DeprecationWarning, match=f"{old}.*{new}"):
+        ref = make_reference(kind, **{old: value})
+    assert getattr(ref, new) == value
+    assert ref == make_reference(kind, **{new: value})
+    with pytest.raises(ValueError, match="not both"):
+        make_reference(kind, **{old: value, new: value})

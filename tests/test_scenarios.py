@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from hurex_mj.plant import disturbances as dist
-from hurex_mj.experiments.pipeline import PAPER_SET
+from hurex_mj.experiments import PAPER_SET
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.core.resources import scenario_dir
-from hurex_mj.sim.scenario import (ScenarioError, build, load_scenario, resolve, run_scenario,
-                               shipped_scenarios)
+from hurex_mj.sim.build import build, run_scenario
+from hurex_mj.sim.scenario import ScenarioError, load_scenario, resolve, shipped_scenarios
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 SHIPPED = [p.stem for p in shipped_scenarios()]

@@ -1,4 +1,4 @@
-"""Offscreen videos (hurex_mj.video.legacy): frame count and size read back from the file, the
+"""Offscreen videos (hurex_mj.video, hurex_mj.cli.video): frame count and size read back from the file, the
 GIF/WebP writers and the MP4 fallback, time-gated frames, the decoration maths, option
 errors, and the `hurex-mj video` entry point.
 
@@ -14,7 +14,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj.video import legacy as video
+from hurex_mj import video
+from hurex_mj.cli import video as video_cli
+from hurex_mj.video import geometry, look, scene
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.plant.twin import KneeTwin
 from hurex_mj.core.units import PMA_REST_LENGTH_M
@@ -83,8 +85,9 @@ def test_frame_clock_counts_from_time_zero():
     assert video.frames_due(0.0333, 30) == 1
     assert video.frames_due(1.0 / 30.0 - 1e-9, 30) == 2          # float sums of timesteps
     assert video.frames_due(0.1 * 3, 10) == 4                   # 0.30000000000000004
-    assert video.expected_frames(1.0, 10) == 11
-    assert video.expected_frames(6.0, 30) == 181
+    # a recorded run of T s holds frames_due(T, fps) frames: floor(T * fps) + 1
+    assert video.frames_due(1.0, 10) == 11
+    assert video.frames_due(6.0, 30) == 181
     assert video.frames_due(-1.0, 30) == 0
 
 
@@ -178,21 +181,21 @@ def test_decoration_maths_by_hand():
     assert video.pma_radius(0.0375, 0.02) == pytest.approx(0.025)
     assert video.pma_radius(0.075, 0.02) == pytest.approx(0.03)
     # colour: pale at 0 bar, saturated red at 6 bar, linear between, clipped outside
-    assert video.pressure_rgba(0.0) == pytest.approx(video.PMA_RGBA_EMPTY)
-    assert video.pressure_rgba(6.0) == pytest.approx(video.PMA_RGBA_FULL)
+    assert video.pressure_rgba(0.0) == pytest.approx(look.PMA_RGBA_EMPTY)
+    assert video.pressure_rgba(6.0) == pytest.approx(look.PMA_RGBA_FULL)
     assert video.pressure_rgba(3.0) == pytest.approx(tuple((a + b) / 2 for a, b in
-                                                           zip(video.PMA_RGBA_EMPTY, video.PMA_RGBA_FULL)))
-    assert video.pressure_rgba(9.0) == pytest.approx(video.PMA_RGBA_FULL)
-    assert video.pressure_rgba(-1.0) == pytest.approx(video.PMA_RGBA_EMPTY)
-    assert video.pressure_rgba(float("nan")) == pytest.approx(video.PMA_RGBA_EMPTY)
-    red, green, blue, _ = video.PMA_RGBA_FULL
+                                                           zip(look.PMA_RGBA_EMPTY, look.PMA_RGBA_FULL)))
+    assert video.pressure_rgba(9.0) == pytest.approx(look.PMA_RGBA_FULL)
+    assert video.pressure_rgba(-1.0) == pytest.approx(look.PMA_RGBA_EMPTY)
+    assert video.pressure_rgba(float("nan")) == pytest.approx(look.PMA_RGBA_EMPTY)
+    red, green, blue, _ = look.PMA_RGBA_FULL
     assert red > 0.8 and green < 0.1 and blue < 0.1
     # the tangent from a point straight above the rim's edge is the edge itself
     r = 0.02
     assert video.tangent_angle((-r, 0.3), r, -1) == pytest.approx(-math.pi / 2)
     assert video.tangent_angle((r, 0.3), r, +1) == pytest.approx(math.pi / 2)
     # wrapped arc from the edge to the anchor: A - theta (flexor), A + theta (extensor)
-    a = 1.5 + video.CABLE_WRAP_MARGIN_RAD
+    a = 1.5 + geometry.CABLE_WRAP_MARGIN_RAD
     for knee in (-1.5, 0.0, 0.5, 1.5):
         assert video.cable_anchor_angle(knee, -1, 1.5) - (-math.pi / 2) == pytest.approx(a - knee)
         assert math.pi / 2 - video.cable_anchor_angle(knee, +1, 1.5) == pytest.approx(a + knee)
@@ -219,7 +222,7 @@ def test_pma_and_ghost_poses_on_the_twin(clean_callbacks):
         assert path[0] == pytest.approx(video.pma_segment(twin, k)[1])
         centre = twin.data.geom_xpos[mujoco.mj_name2id(twin.model, mujoco.mjtObj.mjOBJ_GEOM, "pulley_disc")]
         for p in path[1:]:
-            assert math.hypot(p[0] - centre[0], p[2] - centre[2]) == pytest.approx(0.02 + video.CABLE_RADIUS_M)
+            assert math.hypot(p[0] - centre[0], p[2] - centre[2]) == pytest.approx(0.02 + look.CABLE_RADIUS_M)
     # ghost at the reference: equal to the shank when the reference is the knee angle,
     # the foot swung backward (-x) for more flexion
     shank = mujoco.mj_name2id(twin.model, mujoco.mjtObj.mjOBJ_BODY, "shank")
@@ -245,7 +248,7 @@ def test_static_pma_visuals_are_replaced_by_live_ones(gl, clean_callbacks):
     assert not static & model_geoms
     cylinders = [g for g in decor if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER and g.size[0] > 0.019]
     assert len(cylinders) >= 2
-    ghosts = [g for g in decor if g.rgba[3] == pytest.approx(video.GHOST_RGBA[3])]
+    ghosts = [g for g in decor if g.rgba[3] == pytest.approx(look.GHOST_RGBA[3])]
     assert len(ghosts) >= 2 and all(g.transparent for g in ghosts)
 
 
@@ -255,7 +258,7 @@ def test_projection_matches_the_rendered_image(gl, clean_callbacks):
     point = np.array([0.15, 0.0, 0.75])
     with mujoco.Renderer(twin.model, height=240, width=320) as renderer:
         renderer.update_scene(twin.data, camera="side")
-        video._add_geom(renderer.scene, mujoco.mjtGeom.mjGEOM_SPHERE, (0.015, 0, 0), point, np.eye(3),
+        scene._add_geom(renderer.scene, mujoco.mjtGeom.mjGEOM_SPHERE, (0.015, 0, 0), point, np.eye(3),
                         (1.0, 0.0, 1.0, 1.0)).emission = 1.0
         image = renderer.render()
         expected = video.project(renderer.scene, point[None], (320, 240))[0]
@@ -343,14 +346,14 @@ def test_main_renders_a_scenario(gl, tmp_path, capsys, clean_callbacks):
     except Exception as exc:  # noqa: BLE001 - the scenario/controller packages are separate work
         pytest.skip(f"nominal_sine scenario not loadable here: {exc}")
     out = tmp_path / "ns.mp4"
-    code = video.main(["nominal_sine", "--duration", "0.5", "--fps", "10", "--size", "160x120", "--out", str(out)])
+    code = video_cli.main(["nominal_sine", "--duration", "0.5", "--fps", "10", "--size", "160x120", "--out", str(out)])
     assert code == 0
     assert mp4_frames(out) == (6, SMALL)
     assert "6 frames" in capsys.readouterr().out
 
 
 def test_main_reports_bad_options(gl, tmp_path, capsys, clean_callbacks):
-    assert video.main(["nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
+    assert video_cli.main(["nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
     assert "unsupported video extension" in capsys.readouterr().err
-    assert video.main(["no_such_scenario", "--out", str(tmp_path / "x.mp4")]) == 2
+    assert video_cli.main(["no_such_scenario", "--out", str(tmp_path / "x.mp4")]) == 2
     assert "not found" in capsys.readouterr().err

@@ -84,15 +84,4 @@
          the hip follow the prescribed theta_h(t). -->
     <motor name="hip_drive" joint="hip" gear="1" ctrlrange="-10000 10000"/>
   </actuator>
-
-  <sensor>
-    <jointpos name="knee_encoder" joint="knee"/>
-    <jointvel name="knee_velocity" joint="knee"/>
-    <jointpos name="hip_encoder" joint="hip"/>
-    <actuatorfrc name="flexor_load_cell" actuator="flexor_pma"/>
-    <actuatorfrc name="extensor_load_cell" actuator="extensor_pma"/>
-    <tendonpos name="flexor_cable_length" tendon="flexor_cable"/>
-    <tendonpos name="extensor_cable_length" tendon="extensor_cable"/>
-    <actuatorfrc name="hip_torque" actuator="hip_drive"/>
-  </sensor>
 </mujoco>

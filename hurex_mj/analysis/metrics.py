@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from hurex_mj.sim.runner import RunLog
+from hurex_mj.sim.runlog import RunLog
 from hurex_mj.core.units import kg_to_normal_litres
 
 #: Duties with |u| at or below this are "closed" and neither start nor end a reversal

@@ -25,19 +25,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from hurex_mj.core.files import atomic_write
-from hurex_mj.sim.runner import RunLog
+from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, SATURATION_DUTY, duty_saturation_fraction
+from hurex_mj.analysis.records import controller_label, index_runs
+from hurex_mj.sim.runlog import RunLog
 
 DPI = 100
 _SIZE = (8.0, 3.6)
 _PMA_LABELS = ("flexor", "extensor")
-_CONTROLLER_LABELS = {"pid": "PID", "ff_pid": "FF+PID"}
-
-
-def controller_label(name: str) -> str:
-    """Display name of a controller ("ff_pid" -> "FF+PID")."""
-    return _CONTROLLER_LABELS.get(name, name)
-
-
 def save_figure(figure: Figure, path: Path | str, dpi: int = DPI) -> Path:
     """Render `figure` to PNG at `path` atomically (temp file in the same folder + rename)."""
     FigureCanvasAgg(figure)
@@ -97,8 +91,6 @@ def plot_pressures(log: RunLog, path: Path | str, title: str = "PMA pressures",
                    supply_pressure_bar: float | None = None) -> Path:
     """PMA pressures; with `supply_pressure_bar`, the supply as a dashed line and the ticks
     where a PMA is within 0.05 bar of it shaded (filling can go no further)."""
-    from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR
-
     figure, ax = _axes(title, "pressure (bar gauge)")
     for k, label in enumerate(_PMA_LABELS):
         ax.plot(log.time, log.pressures_bar[:, k], label=label, linewidth=0.9)
@@ -117,8 +109,6 @@ def plot_forces(log: RunLog, path: Path | str, title: str = "Cable forces") -> P
 
 def plot_duties(log: RunLog, path: Path | str, title: str = "Valve duties") -> Path:
     """Valve duties; the ticks where either valve is saturated (abs(duty) >= 0.999) shaded."""
-    from hurex_mj.analysis.metrics import SATURATION_DUTY, duty_saturation_fraction
-
     figure, ax = _axes(title, "duty (+ fill, - exhaust)")
     for k, label in enumerate(_PMA_LABELS):
         ax.plot(log.time, log.duties[:, k], label=label, linewidth=0.9)
@@ -178,7 +168,7 @@ def plot_saturation(records: Sequence[Mapping[str, Any]], scenarios: Sequence[st
     PMA pressures, lowest to highest, against the supply pressure (bottom): saturated
     valves with pressures far below the supply are limited by the valve area, not the
     supply. Missing runs are left empty."""
-    by = {(r["scenario"], r["controller"]): r for r in records}
+    by = index_runs(records)
     figure = Figure(figsize=(max(6.0, 1.1 * len(scenarios) + 2.0), 6.0), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
     x = np.arange(len(scenarios))
@@ -216,4 +206,27 @@ def plot_saturation(records: Sequence[Mapping[str, Any]], scenarios: Sequence[st
     for ax in (top, bottom):
         ax.grid(True, axis="y", alpha=0.3)
         ax.legend(loc="upper left", fontsize="small")
+    return save_figure(figure, path)
+
+
+def plot_open_loop(rows: Sequence[Sequence[float]], path: Path | str) -> Path:
+    """Knee angle, pressures and duties of an open-loop run: rows of (time s, knee rad,
+    pressure 0 bar, pressure 1 bar, duty 0, duty 1)."""
+    data = np.array(rows)
+    figure = Figure(figsize=(8.0, 7.0), layout="constrained")
+    axes = figure.subplots(3, 1, sharex=True)
+    axes[0].plot(data[:, 0], np.degrees(data[:, 1]))
+    axes[0].set_ylabel("knee (deg)")
+    axes[0].set_title("Open-loop demo: fixed valve sequence")
+    axes[1].plot(data[:, 0], data[:, 2], label="flexor")
+    axes[1].plot(data[:, 0], data[:, 3], label="extensor")
+    axes[1].set_ylabel("pressure (bar gauge)")
+    axes[2].plot(data[:, 0], data[:, 4], label="flexor")
+    axes[2].plot(data[:, 0], data[:, 5], label="extensor")
+    axes[2].set_ylabel("duty")
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[1].legend()
+    axes[2].legend()
     return save_figure(figure, path)

@@ -10,151 +10,32 @@ are relative to the report, so the output folder can be moved or published as is
 from __future__ import annotations
 
 import datetime as dt
-import math
+from importlib import metadata
 import platform
 import shlex
 import subprocess
 from pathlib import Path
 from typing import Any, Sequence
 
+from hurex_mj import __version__
 from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, REVERSAL_DEADBAND, SATURATION_DUTY
+from hurex_mj.analysis.plots import plot_comparison, plot_saturation
+from hurex_mj.analysis.records import controller_label as label
+from hurex_mj.analysis.records import index_runs
+from hurex_mj.analysis.report_tables import (EFFORT_COLUMNS, EXTENDED_COLUMNS, EXTENDED_EFFORT_COLUMNS,
+                                             LIMIT_COLUMNS, SATURATION_STATEMENT, TRACKING_COLUMNS, format_value,
+                                             video_link, saturation_statement, side_by_side, spasticity_line,
+                                             targets_table, videos_table)
+from hurex_mj.analysis.targets import evaluate_targets
+from hurex_mj.core.files import write_text
 from hurex_mj.physics.params import parameter_table
-from hurex_mj.analysis.plots import controller_label as label
-
-
-def _fmt(value: Any, digits: int = 4, scale: float = 1.0) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    if isinstance(value, int) and scale == 1.0:
-        return str(value)
-    return f"{scale * value:.{digits}f}"
-
-
-def _pct(fraction: Any) -> str:
-    """0.643 -> '64 %' (under 1 % but not 0: '<1 %')."""
-    if fraction is None or not math.isfinite(float(fraction)):
-        return "-"
-    value = 100.0 * float(fraction)
-    return "<1 %" if 0.0 < value < 0.5 else f"{value:.0f} %"
-
-
-def _by(records: Sequence[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
-    return {(r["scenario"], r["controller"]): r for r in records}
-
-
-#: Columns of the side-by-side tables: (record key, header, digits[, scale]); fractions
-#: are shown in % (scale 100).
-TRACKING_COLUMNS = (("rmse_deg", "RMSE (deg)", 4), ("rmse_second_half_deg", "RMSE 2nd half (deg)", 5),
-                    ("max_abs_error_deg", "max error (deg)", 4),
-                    ("phase_lag_s", "phase lag (s)", 4))
-EFFORT_COLUMNS = (("air_used_g", "air (g)", 3), ("air_used_nl", "air (NL)", 2), ("valve_reversals", "valve reversals", 0),
-                  ("peak_pressure_bar", "peak pressure (bar)", 2), ("tick_mean_us", "tick mean (us)", 1),
-                  ("tick_median_us", "tick median (us)", 1))
-LIMIT_COLUMNS = (("duty_saturation_fraction", "valve saturated (%)", 1, 100.0),
-                 ("pressure_at_supply_fraction", "at supply (%)", 1, 100.0),
-                 ("pressure_at_atmosphere_fraction", "at 0 bar (%)", 1, 100.0),
-                 ("min_pressure_bar", "min pressure (bar)", 2), ("peak_pressure_bar", "peak pressure (bar)", 2),
-                 ("peak_cable_force_n", "peak cable force (N)", 0))
-EXTENDED_COLUMNS = (("rmse_deg", "RMSE (deg)", 3), ("max_abs_error_deg", "max error (deg)", 3),
-                    ("air_used_g", "air (g)", 2), ("duty_saturation_fraction", "valve saturated (%)", 1, 100.0),
-                    ("peak_pressure_bar", "peak pressure (bar)", 2))
-EXTENDED_EFFORT_COLUMNS = tuple(c for c in EFFORT_COLUMNS if c[0] not in ("air_used_g", "peak_pressure_bar"))
-#: A scenario whose valves are saturated more than this fraction of the ticks gets a
-#: statement in the report saying so and naming the limit.
-SATURATION_STATEMENT = 0.05
-#: Fraction of ticks at the supply above which the supply (not the valve area) is named as the limit.
-SUPPLY_LIMITED = 0.01
-
-
-def side_by_side(records: Sequence[dict[str, Any]], scenarios: Sequence[str], controllers: Sequence[str],
-                 columns: Sequence[tuple]) -> str:
-    """Markdown table: one row per scenario, each column once per controller."""
-    by = _by(records)
-    header = ["scenario"] + [f"{column[1]} {label(c)}" for column in columns for c in controllers]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for s in scenarios:
-        cells = [f"`{s}`"]
-        for key, _, digits, *scale in columns:
-            cells += [_fmt(by.get((s, c), {}).get(key), digits, *scale) for c in controllers]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def saturation_statement(scenario: str, records: dict[str, dict[str, Any]], controllers: Sequence[str],
-                         always: bool = False) -> str | None:
-    """One sentence on where `scenario`'s pneumatics saturate, from its records by controller.
-
-    When a controller's valves are saturated more than :data:`SATURATION_STATEMENT` of the
-    ticks, it says by how much and names the limit: the supply pressure when a PMA sits at
-    the supply (more than :data:`SUPPLY_LIMITED` of the ticks), else the valve area; and an
-    exhausted PMA (at 0 bar more than 5 % of the ticks). Otherwise None, or with `always`
-    a sentence saying the pneumatics follow.
-    """
-    runs = [(c, records[c]) for c in controllers if c in records]
-    if not runs:
-        return None
-    shares = " / ".join(f"{_pct(r.get('duty_saturation_fraction'))} ({label(c)})" for c, r in runs)
-    worst = max(float(r.get("duty_saturation_fraction") or 0.0) for _, r in runs)
-    if worst <= SATURATION_STATEMENT:
-        if not always:
-            return None
-        return (f"`{scenario}`: the valves are saturated only {shares} of the ticks: the pneumatics follow this "
-                f"reference (peak pressure {max(float(r['peak_pressure_bar']) for _, r in runs):.1f} bar).")
-    peak = max(float(r["peak_pressure_bar"]) for _, r in runs)
-    supply = next((r.get("supply_pressure_bar") for _, r in runs if r.get("supply_pressure_bar") is not None), None)
-    area = next((r.get("valve_area_max_m2") for _, r in runs if r.get("valve_area_max_m2") is not None), None)
-    area_text = f"A_max = {area:.3g} m^2" if area is not None else "A_max"
-    at_supply = max(float(r.get("pressure_at_supply_fraction") or 0.0) for _, r in runs)
-    at_zero = max(float(r.get("pressure_at_atmosphere_fraction") or 0.0) for _, r in runs)
-    text = f"`{scenario}`: the valves are saturated {shares} of the ticks; "
-    if supply is None:
-        text += f"peak pressure {peak:.1f} bar (supply pressure unknown)"
-    elif at_supply > SUPPLY_LIMITED:
-        text += (f"a PMA sits at the {supply:g} bar supply up to {_pct(at_supply)} of the ticks (peak {peak:.1f} bar): "
-                 f"the limit is the supply pressure")
-    else:
-        far = "far " if peak < 0.75 * supply else ""
-        text += (f"peak pressure {peak:.1f} bar, {far}below the {supply:g} bar supply: the limit is the valve area "
-                 f"{area_text} (the flow a fully open valve passes), not the supply")
-    if at_zero > SATURATION_STATEMENT:
-        text += (f"; a PMA is exhausted to 0 bar up to {_pct(at_zero)} of the ticks (there, exhausting can go "
-                 "no further)")
-    return text + "."
-
-
-def spasticity_line(records: Sequence[dict[str, Any]], controllers: Sequence[str]) -> str | None:
-    """The "spasticity effect on RMSE" line: gait_spastic's RMSE over gait_patient's, per controller."""
-    from hurex_mj.experiments.pipeline import SPASTICITY_PAIR
-
-    spastic, patient = SPASTICITY_PAIR
-    by = _by(records)
-    parts = []
-    for c in controllers:
-        a, b = by.get((spastic, c), {}).get("rmse_deg"), by.get((patient, c), {}).get("rmse_deg")
-        if a is None or b is None:
-            continue
-        ratio = f"{a / b:.2f}x" if b > 0 else "-"
-        parts.append(f"{label(c)} {a:.3f} / {b:.3f} deg = {ratio}")
-    if not parts:
-        return None
-    return f"**Spasticity effect on RMSE** (`{spastic}` / `{patient}`): " + "; ".join(parts) + "."
-
-
-def targets_table(results: Sequence[Any]) -> str:
-    lines = ["| target | required | measured | result |", "|---|---|---|---|"]
-    for r in results:
-        verdict = "n/a" if r.passed is None else ("PASS" if r.passed else "FAIL")
-        lines.append(f"| {r.target} | {r.required} | {r.measured} | {verdict} |")
-    return "\n".join(lines)
+from hurex_mj.sim.runlog import RunLog
 
 
 def write_comparisons(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence[str],
                       records: Sequence[dict[str, Any]]) -> list[Path]:
     """`<scenario>/comparison.png` for every scenario whose runs all finished."""
-    from hurex_mj.analysis.plots import plot_comparison
-    from hurex_mj.sim.runner import RunLog
-
-    by = _by(records)
+    by = index_runs(records)
     written = []
     for s in scenarios:
         if all((s.name, c) in by for c in controllers):
@@ -167,8 +48,6 @@ def write_comparisons(out_dir: Path, scenarios: Sequence[Any], controllers: Sequ
 def write_saturation_figures(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence[str],
                              records: Sequence[dict[str, Any]], sets: dict[str, str]) -> list[Path]:
     """`saturation_<set>.png` for each set with at least one finished run."""
-    from hurex_mj.analysis.plots import plot_saturation
-
     done = {r["scenario"] for r in records}
     written = []
     for set_name, title in (("paper", "Paper set"), ("extended", "Beyond the paper")):
@@ -177,28 +56,6 @@ def write_saturation_figures(out_dir: Path, scenarios: Sequence[Any], controller
             written.append(plot_saturation(records, names, controllers, out_dir / f"saturation_{set_name}.png",
                                            f"{title}: valve saturation and PMA pressures"))
     return written
-
-
-def _video_text(record: dict[str, Any]) -> str:
-    folder, name = record["folder"], record["video_file"]
-    fallback = f"; {record['video_fallback']}" if record.get("video_fallback") else ""
-    return (f"[{name}]({folder}/{name}) ({record['video_frames']} frames at {record['video_fps']:g} fps, "
-            f"{record['video_size']}, rendered at {_fmt(record.get('video_render_fps'), 1)} frames/s{fallback})")
-
-
-def videos_table(records: Sequence[dict[str, Any]]) -> str:
-    """One row per run with a video: link, frames, size, rendering speed."""
-    lines = ["| scenario | controller | video | frames | fps | size | rendering (frames/s) | render + encode (s) |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in records:
-        if "video_file" not in r:
-            continue
-        folder, name = r["folder"], r["video_file"]
-        seconds = (r.get("video_render_s") or 0.0) + (r.get("video_encode_s") or 0.0)
-        lines.append(f"| `{r['scenario']}` | {label(r['controller'])} | [{folder}/{name}]({folder}/{name}) | "
-                     f"{r['video_frames']} | {r['video_fps']:g} | {r['video_size']} | {_fmt(r.get('video_render_fps'), 1)} "
-                     f"| {seconds:.1f} |")
-    return "\n".join(lines)
 
 
 def _figures(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence[str], by: dict) -> str:
@@ -216,7 +73,7 @@ def _figures(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence[str]
             folder = record["folder"]
             pngs = [f"[{stem}]({folder}/{name})" for stem, name in record.get("files", {}).items() if name.endswith(".png")]
             data = f"[log.csv]({folder}/log.csv), [log.npz]({folder}/log.npz), [metrics.json]({folder}/metrics.json)"
-            video = [f"video {_video_text(record)}"] if "video_file" in record else []
+            video = [f"video {video_link(record)}"] if "video_file" in record else []
             links.append(f"- {label(c)}: " + ", ".join(video + pngs + [data]))
         parts.append("\n".join(links))
     return "\n\n".join(p for p in parts if p)
@@ -242,13 +99,9 @@ def _scenario_files(scenarios: Sequence[Any]) -> str:
 
 
 def _versions() -> str:
-    import mujoco
-    import numpy
-
-    from hurex_mj import __version__
-
     rows = [("hurex-mj", __version__), ("git commit", _git_commit()), ("python", platform.python_version()),
-            ("mujoco", mujoco.__version__), ("numpy", numpy.__version__), ("platform", platform.platform()),
+            ("mujoco", metadata.version("mujoco")), ("numpy", metadata.version("numpy")),
+            ("platform", platform.platform()),
             ("cpu", platform.processor() or platform.machine())]
     return "\n".join(f"- {name}: {value}" for name, value in rows)
 
@@ -283,15 +136,13 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     the paper": table, saturation statements, spasticity), then figures, videos, etc.
 
     A scenario's set comes from ``result.sets`` (name -> "paper" / "extended"), else
-    from its name (:func:`hurex_mj.experiments.pipeline.set_of`).
+    from its tags (``scenario.set_name``).
     """
-    from hurex_mj.experiments.pipeline import set_of
-
     sets = dict(getattr(result, "sets", None) or {})
-    set_name = {s.name: sets.get(s.name, set_of(s.name)) for s in scenarios}
+    set_name = {s.name: sets.get(s.name, s.set_name) for s in scenarios}
     paper = [s for s in scenarios if set_name[s.name] == "paper"]
     extended = [s for s in scenarios if set_name[s.name] != "paper"]
-    by = _by(result.records)
+    by = index_runs(result.records)
     when = dt.datetime.fromtimestamp(started or 0.0, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     horizon = (f"**Duration override: {duration:g} s per run** (the targets are meant for the full-length runs)."
                if duration is not None else "Full-length runs (each scenario's own duration).")
@@ -319,9 +170,9 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         "atmospheric pressure.",
     ]
     if paper:
-        names = [s.name for s in paper]
-        records = [r for r in result.records if r["scenario"] in names]
-        sections += _paper_sections(out_dir, names, controllers, records)
+        roles = {s.name: s.role for s in paper}
+        records = [r for r in result.records if r["scenario"] in roles]
+        sections += _paper_sections(out_dir, roles, controllers, records)
     else:
         sections.append("## The paper set\n\nNot run (`--set extended`): no targets were checked.")
     if extended:
@@ -331,7 +182,7 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         "## Scenarios", _plant_changes(scenarios),
     ]
     if any("video_file" in r for r in result.records):
-        sections += ["## Videos", "Each run rendered offscreen (`hurex_mj.video.legacy`: leg and device, PMAs coloured by "
+        sections += ["## Videos", "Each run rendered offscreen (`hurex_mj.video`: leg and device, PMAs coloured by "
                                   "pressure, cables, the reference as a green ghost, an overlay with the numbers and "
                                   "a chart); the links are relative to this file.", videos_table(result.records)]
     sections += [
@@ -347,14 +198,13 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     return "\n\n".join(s for s in sections if s) + "\n"
 
 
-def _paper_sections(out_dir: Path, names: Sequence[str], controllers: Sequence[str],
+def _paper_sections(out_dir: Path, roles: dict[str, str | None], controllers: Sequence[str],
                     records: Sequence[dict[str, Any]]) -> list[str]:
-    from hurex_mj.experiments.pipeline import evaluate_targets
-
-    targets = evaluate_targets(records, names)
+    names = list(roles)
+    targets = evaluate_targets(records, roles)
     passed = sum(1 for t in targets if t.passed)
     decided = sum(1 for t in targets if t.passed is not None)
-    by = _by(records)
+    by = index_runs(records)
     statements = [saturation_statement(s, {c: by[(s, c)] for c in controllers if (s, c) in by}, controllers)
                   for s in names]
     statements = [f"- {t}" for t in statements if t]
@@ -375,7 +225,7 @@ def _extended_sections(out_dir: Path, scenarios: Sequence[Any], controllers: Seq
                        all_records: Sequence[dict[str, Any]]) -> list[str]:
     names = [s.name for s in scenarios]
     records = [r for r in all_records if r["scenario"] in names]
-    by = _by(records)
+    by = index_runs(records)
     statements = []
     for s in scenarios:
         runs = {c: by[(s.name, c)] for c in controllers if (s.name, c) in by}
@@ -404,8 +254,6 @@ def _extended_sections(out_dir: Path, scenarios: Sequence[Any], controllers: Seq
 def write_report(out_dir: Path | str, scenarios: Sequence[Any], controllers: Sequence[str], result: Any, *,
                  duration: float | None = None, command: str = "", started: float | None = None) -> Path:
     """Write `out_dir`/REPORT.md atomically; returns its path."""
-    from hurex_mj.experiments.pipeline import write_text
-
     out_dir = Path(out_dir)
     text = render_report(out_dir, scenarios, controllers, result, duration=duration, command=command, started=started)
     return write_text(out_dir / "REPORT.md", text)

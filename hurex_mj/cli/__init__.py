@@ -1,5 +1,22 @@
-"""Layer 8, cli: the ``hurex-mj`` command line, one argparse tree for every subcommand."""
+"""Layer 8, cli: the ``hurex-mj`` command line, one argparse tree for every subcommand (:mod:`hurex_mj.cli.app`)."""
 
-from hurex_mj.cli.commands import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_OK, main
+from __future__ import annotations
+
+import os
+import sys
+from typing import Sequence
+
+from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``hurex-mj``; returns the exit status."""
+    # Headless rendering: MuJoCo picks its OpenGL backend when it is first imported, so
+    # the variable is set here, the one place, before the command tree imports MuJoCo.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from hurex_mj.cli.app import run_command  # deferred until MUJOCO_GL is set (see above)
+
+    return run_command(sys.argv[1:] if argv is None else argv)
+
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE"]

@@ -70,8 +70,10 @@ class Field:
     integer: bool = False
 
     def range_text(self, with_unit: bool = True) -> str:
-        return range_text(self.low, self.high, self.unit if with_unit else "", low_open=self.low_open,
-                          high_open=self.high_open)
+        unit = self.unit if with_unit else ""
+        if self.integer and math.isfinite(self.low) and math.isfinite(self.high):
+            return f"[{int(self.low)}, {int(self.high)}]" + (f" {unit}" if unit else "")
+        return range_text(self.low, self.high, unit, low_open=self.low_open, high_open=self.high_open)
 
     def check(self, name: str, value: Any) -> float | int:
         """`value` (a float, or an int with `integer`) if allowed, else FieldError."""
@@ -233,6 +235,16 @@ def check_declared(obj: Any, prefix: str = "") -> None:
         object.__setattr__(obj, f.name, f.metadata["spec"].check(prefix + f.name, value))
 
 
+def require(obj: Any, names: Iterable[str]) -> None:
+    """FieldError for the first of `names` that the dataclass `obj` leaves unset (None)."""
+    specs = declared(obj)
+    for name in names:
+        if getattr(obj, name) is None:
+            spec = specs[name]
+            allowed = spec.range_text() if isinstance(spec, Field) else spec.describe()
+            raise FieldError(name, None, allowed, f"{name} is missing; it is required ({allowed})")
+
+
 def defaults(cls: Any) -> dict[str, Any]:
     """Name -> default of every declared field of a dataclass."""
     return {f.name: f.default for f in dataclasses.fields(cls) if "spec" in f.metadata}
@@ -280,4 +292,4 @@ def spec_table(rows: Iterable[tuple[str, Spec, Any, str]], name_header: str = "k
 
 
 __all__ = ["Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
-           "range_text", "declare", "declared", "check_declared", "defaults", "spec_table", "unknown_names"]
+           "range_text", "declare", "declared", "check_declared", "require", "defaults", "spec_table", "unknown_names"]

@@ -24,6 +24,10 @@ ATMOSPHERE_PA = 101_325.0
 PA_PER_BAR = 1.0e5
 #: Rest (uncontracted) length of the Festo DMSP-40-300N, m (paper section 2.2).
 PMA_REST_LENGTH_M = 0.300
+#: Percent of the rest length per metre of contraction (eq 10's input from eq 9/14's).
+PERCENT_PER_M = 100.0 / PMA_REST_LENGTH_M
+#: Largest contraction of the DMSP-40, m (Festo datasheet: 25 % of the rest length).
+MAX_CONTRACTION_M = 0.25 * PMA_REST_LENGTH_M
 #: Density of air at normal conditions (DIN 1343: 0 degC, 101 325 Pa), kg/m^3.
 #: Festo and the pneumatics industry quote air consumption in normal litres.
 AIR_DENSITY_NORMAL_KG_M3 = 1.2922
@@ -41,7 +45,7 @@ def absolute_pa_to_gauge_bar(pressure_pa: ArrayLike) -> np.ndarray | float:
 
 def contraction_m_to_percent(contraction_m: ArrayLike) -> np.ndarray | float:
     """Contraction in m -> percent of the 300 mm rest length (eq 10's input)."""
-    return np.asarray(contraction_m, dtype=float) * (100.0 / PMA_REST_LENGTH_M)
+    return np.asarray(contraction_m, dtype=float) * PERCENT_PER_M
 
 
 def contraction_percent_to_m(contraction_pct: ArrayLike) -> np.ndarray | float:

@@ -1,5 +1,29 @@
-"""Layer 7, experiments: the scenario sets (from each file's tags) and the pipeline that runs and writes them."""
+"""Layer 7, experiments: the scenario sets (from each file's tags) and the pipeline that runs and writes them.
 
-from hurex_mj.experiments.pipeline import *  # noqa: F401,F403  TEMPORARY
-from hurex_mj.experiments.pipeline import (PAPER_SET, EXTENDED_SET, PAPER_CONTROLLERS, SET_CHOICES,  # noqa: F401
-                                           PaperResult, evaluate_targets, run_paper, execute, set_of)
+``sets`` (which scenarios, from their tags), ``runs`` (one scenario x controller and its
+files), ``paper`` (``hurex-mj paper``: every run of the chosen sets, metrics.json, REPORT.md).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hurex_mj.analysis.targets import PAPER_CONTROLLERS, evaluate_targets
+from hurex_mj.experiments import sets
+from hurex_mj.experiments.paper import PaperResult, earlier_records, paper_jobs, run_paper
+from hurex_mj.experiments.runs import (VIDEO_CAMERA, VIDEO_FPS, VIDEO_SIZE, Job, VideoSettings, VideoUnavailable,
+                                       check_video, execute, record_video, run_folder, run_job, write_run)
+from hurex_mj.experiments.sets import (SET_CHOICES, PaperEntry, extended_set, paper_set, select_scenarios, set_of,
+                                       set_scenarios)
+
+__all__ = ["PAPER_CONTROLLERS", "evaluate_targets", "PaperResult", "earlier_records", "paper_jobs", "run_paper",
+           "VIDEO_CAMERA", "VIDEO_FPS", "VIDEO_SIZE", "Job", "VideoSettings", "VideoUnavailable", "check_video",
+           "execute", "record_video", "run_folder", "run_job", "write_run", "SET_CHOICES", "PaperEntry",
+           "extended_set", "paper_set", "select_scenarios", "set_of", "set_scenarios"]
+
+
+def __getattr__(name: str) -> Any:
+    """PAPER_SET and EXTENDED_SET of 0.1, now read from the scenario files' tags."""
+    if name in ("PAPER_SET", "EXTENDED_SET"):
+        return getattr(sets, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

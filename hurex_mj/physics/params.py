@@ -10,23 +10,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from hurex_mj.core import units
-from hurex_mj.core.fields import check_number, range_text
+from hurex_mj.core.fields import Field, FieldError, check_declared, declare, declared, spec_range, unknown_names
+from hurex_mj.physics import pneumatic_kernel as kernel
 
 
 def _param(default: float, unit: str, low: float, high: float, source: str,
            low_open: bool = False, high_open: bool = False) -> Any:
-    """A dataclass field carrying its unit, allowed range and source as metadata."""
-    return field(default=default, metadata={
-        "unit": unit, "low": low, "high": high, "low_open": low_open,
-        "high_open": high_open, "source": source})
-
-
-def _range_text(meta: dict) -> str:
-    return range_text(meta["low"], meta["high"], low_open=meta["low_open"], high_open=meta["high_open"])
+    """A TwinParams field declared with its unit, allowed range and source."""
+    return declare(default, Field(unit, low, high, source, low_open=low_open, high_open=high_open))
 
 
 @dataclass(frozen=True)
@@ -57,19 +52,19 @@ class TwinParams:
     timestep: float = _param(0.001, "s", 0.0, 0.01, "chosen by the convergence study (README)", low_open=True)
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            _check_field(f.name, getattr(self, f.name), f.metadata)
-            object.__setattr__(self, f.name, float(getattr(self, f.name)))  # numpy scalars -> float
+        check_declared(self)  # numpy scalars become plain floats
         limit_max = self.zero_contraction_angle
         if self.knee_limit >= limit_max:
-            raise ValueError(
+            raise FieldError(
+                "knee_limit", self.knee_limit, f"(0, {limit_max:.4f}) rad",
                 f"knee_limit = {self.knee_limit:g} rad is outside the allowed range (0, {limit_max:.4f}) rad: "
                 f"beyond {limit_max:.4f} rad one PMA would reach negative contraction "
                 f"(pi/4 + initial_contraction/pulley_radius)")
         c_max = self.initial_contraction + self.pulley_radius * (units.EQ14_OFFSET_RAD + self.knee_limit)
-        if c_max > units.PMA_REST_LENGTH_M * 0.25 + 1e-12:
-            raise ValueError(
-                f"knee_limit = {self.knee_limit:g} rad lets a PMA contract {100 * c_max / units.PMA_REST_LENGTH_M:.1f} % "
+        if c_max > units.MAX_CONTRACTION_M + 1e-12:
+            raise FieldError(
+                "knee_limit", self.knee_limit, "0-25 % contraction of both PMAs",
+                f"knee_limit = {self.knee_limit:g} rad lets a PMA contract {units.contraction_m_to_percent(c_max):.1f} % "
                 "of its rest length; the allowed range is 0-25 % (Festo DMSP maximum contraction): "
                 "reduce knee_limit, pulley_radius or initial_contraction")
 
@@ -104,16 +99,38 @@ class TwinParams:
         """Both PMAs' contraction at theta_k = 0, m: x_i + r pi/4 (eq 14)."""
         return self.initial_contraction + self.pulley_radius * units.EQ14_OFFSET_RAD
 
+    def pneumatics(self) -> "PneumaticConstants":
+        """The constants of eqs 7-8 as plain floats, for the hot paths (callbacks, feed-forward)."""
+        choked, unchoked = kernel.flow_coefficients(self.gamma, self.gas_constant, self.temperature)
+        return PneumaticConstants(
+            supply_pa=self.supply_pa, atmosphere_pa=self.atmosphere_pa, gamma=self.gamma,
+            gas_constant=self.gas_constant, temperature=self.temperature, discharge=self.discharge_coefficient,
+            critical_ratio=self.critical_ratio, choked=choked, unchoked=unchoked,
+            valve_area_max=self.valve_area_max, contraction_at_zero_angle=self.contraction_at_zero_angle)
 
-def _check_field(name: str, value: Any, meta: dict) -> None:
-    check_number(name, value, meta["low"], meta["high"], meta["unit"], low_open=meta["low_open"],
-                 high_open=meta["high_open"])
+
+@dataclass(frozen=True)
+class PneumaticConstants:
+    """Eq 7-8 constants of one TwinParams, derived once (Pa abs, m^2, m, s/m for the flow
+    coefficients of :func:`hurex_mj.physics.pneumatic_kernel.flow_coefficients`)."""
+
+    supply_pa: float
+    atmosphere_pa: float
+    gamma: float
+    gas_constant: float
+    temperature: float
+    discharge: float
+    critical_ratio: float
+    choked: float
+    unchoked: float
+    valve_area_max: float
+    contraction_at_zero_angle: float
 
 
 def check_names(changes: dict) -> None:
     """Raise ValueError for keys that are not TwinParams fields, listing the valid ones."""
-    known = {f.name for f in dataclasses.fields(TwinParams)}
-    unknown = sorted(set(changes) - known)
+    known = set(declared(TwinParams))
+    unknown = unknown_names(changes, known)
     if unknown:
         raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {', '.join(sorted(known))}")
 
@@ -122,8 +139,6 @@ def parameter_table(params: TwinParams | None = None) -> str:
     """Markdown table of every parameter: name, value, unit, allowed range, source."""
     params = params or TwinParams()
     rows = ["| parameter | value | unit | allowed range | source |", "|---|---|---|---|---|"]
-    for f in dataclasses.fields(params):
-        meta = f.metadata
-        rows.append(f"| `{f.name}` | {getattr(params, f.name):g} | {meta['unit']} | "
-                    f"{_range_text(meta)} | {meta['source']} |")
+    for name, spec in declared(params).items():
+        rows.append(f"| `{name}` | {getattr(params, name):g} | {spec.unit} | {spec_range(spec)} | {spec.source} |")
     return "\n".join(rows)

@@ -87,11 +87,6 @@ def volume_slope_m2(contraction_m):
     return A2 + x * (2.0 * A1 + x * 3.0 * A0)
 
 
-def volume_curvature_m(contraction_m):
-    """d2V/dx2 of eq 9, m^3 per m^2 of contraction."""
-    return 2.0 * A1 + 6.0 * A0 * contraction_m
-
-
 def flow_coefficients(gamma: float, gas_constant: float, temperature: float) -> tuple[float, float]:
     """The two square-root constants of eq 7's Lambda, in s/m.
 

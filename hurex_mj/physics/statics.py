@@ -9,7 +9,14 @@ import numpy as np
 from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.units import PMA_REST_LENGTH_M
+from hurex_mj.core.fields import Field
+from hurex_mj.core.units import contraction_m_to_percent
+
+#: Mean cable tension of a rest state, N: the default co-contraction F_n of the controllers
+#: and of the plant's initial state.
+DEFAULT_MEAN_FORCE_N = 300.0
+#: Its allowed range (a PMA at 6 bar and 0 % holds about 5,900 N, eq 10).
+MEAN_FORCE = Field("N", 0.0, 5000.0, "below the force of a PMA at 6 bar (eq 10)", low_open=True)
 
 
 def holding_forces(params: TwinParams, knee: float, hip: float, mean_force: float) -> np.ndarray:
@@ -29,5 +36,4 @@ def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_forc
                          f"knee = {knee} rad: it must exceed {abs(forces[0] - forces[1]) / 2:.1f} N")
     contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
                                             pulley_radius=params.pulley_radius)
-    pct = contraction * 100.0 / PMA_REST_LENGTH_M
-    return np.asarray(kernel.pressure_bar(pct, forces))
+    return np.asarray(kernel.pressure_bar(contraction_m_to_percent(contraction), forces))

@@ -28,11 +28,11 @@ from typing import Callable, Iterator, Protocol, Sequence
 
 import mujoco
 
+from hurex_mj.core.units import PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
-from hurex_mj.plant.model import KneeIndices
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.tasks.trajectories import Trajectory
-from hurex_mj.core.units import PA_PER_BAR, PMA_REST_LENGTH_M
+from hurex_mj.plant.hip import Trajectory
+from hurex_mj.plant.model import ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE, KneeIndices
 from hurex_mj.plant.valves import ValveBank
 
 #: Bandwidth of the hip drive's residual PD loop, rad/s. The feed-forward is exact up to
@@ -40,8 +40,6 @@ from hurex_mj.plant.valves import ValveBank
 #: step kv dt = 0.4 keeps it well inside the explicit stability limit (kv dt < 2).
 HIP_DRIVE_BANDWIDTH = 200.0
 HIP_DRIVE_DAMPING_RATIO = 1.0
-
-_PERCENT_PER_M = 100.0 / PMA_REST_LENGTH_M
 
 
 class KneeLoad(Protocol):
@@ -54,8 +52,8 @@ class KneeLoad(Protocol):
 class PneumaticCallbacks:
     """The twin's callbacks, bound to one compiled model.
 
-    Constants are cached as Python floats; the callbacks touch only plain floats and
-    the mjData arrays by index.
+    The pneumatic constants are the params' :class:`~hurex_mj.physics.params.PneumaticConstants`
+    (plain floats); the callbacks touch only floats and the mjData arrays by index.
     """
 
     def __init__(self, model: mujoco.MjModel, params: TwinParams, indices: KneeIndices,
@@ -66,15 +64,7 @@ class PneumaticCallbacks:
         self.knee_loads = tuple(knee_loads)
         self._idx = indices
         self._act_to_pma = {int(a): k for k, a in enumerate(indices.pma_actuators)}
-        self._contraction_ref = float(params.contraction_at_zero_angle)
-        self._p_supply = float(params.supply_pa)
-        self._p_atm = float(params.atmosphere_pa)
-        self._gamma = float(params.gamma)
-        self._r_gas = float(params.gas_constant)
-        self._temp = float(params.temperature)
-        self._cf = float(params.discharge_coefficient)
-        self._cr = float(params.critical_ratio)
-        self._choked, self._unchoked = kernel.flow_coefficients(self._gamma, self._r_gas, self._temp)
+        self._air = params.pneumatics()
         self._kp = HIP_DRIVE_BANDWIDTH ** 2
         self._kv = 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH
         #: Step bookkeeping: the control callback runs at the start of every mj_step (and of
@@ -116,11 +106,6 @@ class PneumaticCallbacks:
                 mujoco.set_mjcb_control(self._previous["control"])
                 self._previous = {}
 
-    @property
-    def active(self) -> bool:
-        """True while this object's callbacks are the installed ones."""
-        return self._depth > 0 and mujoco.get_mjcb_act_dyn() == self.act_dyn
-
     # ---- fall-through for other models ----
     def _other_actuator(self, key: str, default: float, m, d, i):
         previous = self._previous.get(key)
@@ -133,18 +118,19 @@ class PneumaticCallbacks:
         if pma is None:
             return self._other_actuator("dyn", 0.0, m, d, i)
         adr = self._idx.pma_act_adr[pma]
-        pressure = d.act[adr + 2]
-        contraction = self._contraction_ref - d.actuator_length[i]
+        air = self._air
+        pressure = d.act[adr + ACT_PRESSURE]
+        contraction = air.contraction_at_zero_angle - d.actuator_length[i]
         inlet_area, exhaust_area = self.valves.areas(pma, d.ctrl[i])
-        cf, cr, g, ch, un = self._cf, self._cr, self._gamma, self._choked, self._unchoked
-        inflow = kernel.mass_flow(inlet_area, self._p_supply, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
-        outflow = kernel.mass_flow(exhaust_area, pressure, self._p_atm, cf, cr, g, ch, un) if exhaust_area > 0.0 else 0.0
+        cf, cr, g, ch, un = air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked
+        inflow = kernel.mass_flow(inlet_area, air.supply_pa, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
+        outflow = kernel.mass_flow(exhaust_area, pressure, air.atmosphere_pa, cf, cr, g, ch, un) if exhaust_area > 0.0 else 0.0
         volume = kernel.volume_m3(contraction)
         volume_rate = -kernel.volume_slope_m2(contraction) * d.actuator_velocity[i]
-        d.act_dot[adr] = inflow
-        d.act_dot[adr + 1] = outflow
-        d.act_dot[adr + 2] = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow,
-                                                  g, self._r_gas, self._temp)
+        d.act_dot[adr + ACT_AIR_IN] = inflow
+        d.act_dot[adr + ACT_AIR_OUT] = outflow
+        d.act_dot[adr + ACT_PRESSURE] = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow,
+                                                             g, air.gas_constant, air.temperature)
         return 0.0
 
     def act_gain(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -152,7 +138,7 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("gain", 1.0, m, d, i)
-        c_pct = (self._contraction_ref - d.actuator_length[i]) * _PERCENT_PER_M
+        c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
         return -1.0 / (PA_PER_BAR * kernel.eq10_slope_bar_per_n(c_pct))
 
     def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -160,8 +146,8 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("bias", 0.0, m, d, i)
-        c_pct = (self._contraction_ref - d.actuator_length[i]) * _PERCENT_PER_M
-        return (kernel.eq10_offset_bar(c_pct) + self._p_atm / PA_PER_BAR) / kernel.eq10_slope_bar_per_n(c_pct)
+        c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
+        return (kernel.eq10_offset_bar(c_pct) + self._air.atmosphere_pa / PA_PER_BAR) / kernel.eq10_slope_bar_per_n(c_pct)
 
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Hip drive (computed torque) and external knee torques, before the actuation stage."""

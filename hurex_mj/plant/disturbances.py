@@ -21,18 +21,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, require
 
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
 
-
-def _check_finite(name: str, value: float, unit: str) -> None:
-    check_number(name, value, unit=unit)
-
-
-def _check_non_negative(name: str, value: float, unit: str, strict: bool = False) -> None:
-    check_number(name, value, 0.0, math.inf, unit, low_open=strict)
+#: Torque of a disturbance, N m: well beyond what the device delivers (about 20 N m with
+#: both cables at their limits), so a study of larger loads is a conscious change here.
+_TORQUE = Field("N m", -50.0, 50.0, "chosen: twice the device's torque")
+#: Start time within the longest run ([run] duration_s up to 3600 s).
+_START = Field("s", 0.0, 3600.0, "within the longest run")
 
 
 @dataclass(frozen=True)
@@ -44,17 +42,15 @@ class TorquePulse:
     peak (1 - cos(2 pi u)) / 2 (smooth at both ends). Zero outside the pulse.
     """
 
-    start: float
-    duration: float
-    peak: float
-    shape: str = "half_sine"
+    start: float = declare(None, _START, "pulse start")
+    duration: float = declare(None, Field("s", 0.0, 60.0, "chosen: spasms last tenths of a second", low_open=True),
+                              "pulse length")
+    peak: float = declare(None, _TORQUE, "peak torque, + = flexion")
+    shape: str = declare("half_sine", Choice(PULSE_SHAPES), "pulse shape")
 
     def __post_init__(self) -> None:
-        _check_non_negative("start", self.start, "s")
-        _check_non_negative("duration", self.duration, "s", strict=True)
-        _check_finite("peak", self.peak, "N m")
-        if self.shape not in PULSE_SHAPES:
-            raise ValueError(f"shape = {self.shape!r} is not one of {', '.join(PULSE_SHAPES)}")
+        require(self, ("start", "duration", "peak"))
+        check_declared(self)
 
     def torque(self, t: float, knee: float, knee_velocity: float) -> float:
         u = (t - self.start) / self.duration
@@ -77,17 +73,19 @@ class TorquePulse:
 
 @dataclass(frozen=True)
 class ConstantTorque:
-    """`torque` N m (+ = flexion) from `start` s until `stop` s (inf = forever)."""
+    """`torque_nm` N m (+ = flexion) from `start` s until `stop` s (inf = forever)."""
 
-    torque_nm: float
-    start: float = 0.0
-    stop: float = math.inf
+    torque_nm: float = declare(None, _TORQUE, "torque, + = flexion")
+    start: float = declare(0.0, _START, "start time")
+    stop: float = declare(math.inf, Field("s", 0.0, math.inf, "after start", low_open=True, high_open=False),
+                          "end time (inf = never)")
 
     def __post_init__(self) -> None:
-        _check_finite("torque_nm", self.torque_nm, "N m")
-        _check_non_negative("start", self.start, "s")
+        require(self, ("torque_nm",))
+        check_declared(self)
         if not self.stop > self.start:
-            raise ValueError(f"stop = {self.stop!r} s is outside the allowed range ({self.start:g}, inf] s")
+            raise FieldError("stop", self.stop, f"({self.start:g}, inf] s",
+                             f"stop = {self.stop!r} s is outside the allowed range ({self.start:g}, inf] s")
 
     def torque(self, t: float, knee: float, knee_velocity: float) -> float:
         return self.torque_nm if self.start <= t < self.stop else 0.0
@@ -97,14 +95,13 @@ class ConstantTorque:
 class SineTorque:
     """`amplitude` sin(2 pi (t - start) / period) N m from `start` s on (tremor-like)."""
 
-    amplitude: float
-    period: float
-    start: float = 0.0
+    amplitude: float = declare(None, _TORQUE, "amplitude")
+    period: float = declare(None, Field("s", 0.0, 100.0, "chosen: tremor to slow sway", low_open=True), "period")
+    start: float = declare(0.0, _START, "start time")
 
     def __post_init__(self) -> None:
-        _check_finite("amplitude", self.amplitude, "N m")
-        _check_non_negative("period", self.period, "s", strict=True)
-        _check_non_negative("start", self.start, "s")
+        require(self, ("amplitude", "period"))
+        check_declared(self)
 
     def torque(self, t: float, knee: float, knee_velocity: float) -> float:
         if t < self.start:
@@ -120,12 +117,14 @@ class Spasticity:
     speed, a viscous catch beyond it. `gain` in N m s/rad.
     """
 
-    gain: float
-    threshold: float = 0.0
+    gain: float = declare(None, Field("N m s/rad", 0.0, 100.0, "chosen: ten times the knee friction B"),
+                          "viscous gain above the threshold")
+    threshold: float = declare(0.0, Field("rad/s", 0.0, math.radians(1000.0), "chosen: up to 1000 deg/s"),
+                               "speed above which the catch acts")
 
     def __post_init__(self) -> None:
-        _check_non_negative("gain", self.gain, "N m s/rad")
-        _check_non_negative("threshold", self.threshold, "rad/s")
+        require(self, ("gain",))
+        check_declared(self)
 
     def torque(self, t: float, knee: float, knee_velocity: float) -> float:
         excess = abs(knee_velocity) - self.threshold

@@ -17,6 +17,10 @@ from dm_control import mjcf
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.core.resources import asset_path
 
+#: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
+#: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
+ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE = 0, 1, 2
+
 #: Radius of the thin-rod model used for the inertia about the shank's long axis, m.
 _LIMB_RADIUS_M = 0.05
 
@@ -80,6 +84,10 @@ class KneeIndices:
     knee_dof: int
     pma_actuators: tuple[int, int]
     pma_act_adr: tuple[int, int]
+    #: ``act`` index of each PMA's pressure (Pa abs), air in and air out (kg).
+    pma_pressure: tuple[int, int]
+    pma_air_in: tuple[int, int]
+    pma_air_out: tuple[int, int]
     hip_actuator: int
     knee_mass_diag: int
     hip_mass_diag: int
@@ -99,6 +107,7 @@ def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
     if knee_dof != hip_dof + 1:
         raise RuntimeError("expected the knee dof to follow the hip dof in the kinematic chain")
     pmas = (aid("flexor_pma"), aid("extensor_pma"))
+    act_adr = (int(model.actuator_actadr[pmas[0]]), int(model.actuator_actadr[pmas[1]]))
     # Sparse lower-triangular M (MuJoCo 4: d.M, CSR by rows M_rowadr / M_rownnz / M_colind).
     row = int(model.M_rowadr[knee_dof])
     cols = list(model.M_colind[row: row + model.M_rownnz[knee_dof]])
@@ -107,7 +116,8 @@ def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
     return KneeIndices(
         hip_qpos=int(model.jnt_qposadr[hip]), knee_qpos=int(model.jnt_qposadr[knee]),
         hip_dof=hip_dof, knee_dof=knee_dof, pma_actuators=pmas,
-        pma_act_adr=(int(model.actuator_actadr[pmas[0]]), int(model.actuator_actadr[pmas[1]])),
+        pma_act_adr=act_adr, pma_pressure=tuple(a + ACT_PRESSURE for a in act_adr),
+        pma_air_in=tuple(a + ACT_AIR_IN for a in act_adr), pma_air_out=tuple(a + ACT_AIR_OUT for a in act_adr),
         hip_actuator=aid("hip_drive"),
         knee_mass_diag=row + cols.index(knee_dof), hip_mass_diag=hip_row + hip_cols.index(hip_dof),
         hip_knee_mass=row + cols.index(hip_dof))
@@ -127,4 +137,5 @@ def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return dense
 
 
-__all__ = ["build_mjcf", "compile_model", "resolve_indices", "KneeIndices", "mass_matrix"]
+__all__ = ["build_mjcf", "compile_model", "resolve_indices", "KneeIndices", "mass_matrix", "ACT_AIR_IN",
+           "ACT_AIR_OUT", "ACT_PRESSURE"]

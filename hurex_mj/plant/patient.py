@@ -31,37 +31,31 @@ import math
 from dataclasses import dataclass
 
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import Field, check_declared, declare
 
 
-def _check(name: str, value: float, low: float, high: float, unit: str, low_open: bool = False) -> None:
-    check_number(name, value, low, high, unit, low_open=low_open)
+_ASSUMED = "assumption (module docstring)"
 
 
 @dataclass(frozen=True)
 class PatientKnee:
     """Passive knee tissue, end stops, an optional spastic catch and torque pulses (see module doc)."""
 
-    stiffness: float = 2.0
-    rest_angle: float = 0.35
-    damping: float = 0.3
-    extension_stop_torque: float = 1.0
-    extension_stop_scale: float = 0.08
-    flexion_stop_angle: float = 2.1
-    flexion_stop_torque: float = 1.0
-    flexion_stop_scale: float = 0.15
+    stiffness: float = declare(2.0, Field("N m/rad", 0.0, 500.0, _ASSUMED), "passive tissue stiffness k")
+    rest_angle: float = declare(0.35, Field("rad", -0.5, 2.5, _ASSUMED), "relaxed rest angle (flexion)")
+    damping: float = declare(0.3, Field("N m s/rad", 0.0, 50.0, _ASSUMED), "passive damping c")
+    extension_stop_torque: float = declare(1.0, Field("N m", 0.0, 100.0, _ASSUMED), "A_ext, hyperextension stop")
+    extension_stop_scale: float = declare(0.08, Field("rad", 0.0, 1.0, _ASSUMED, low_open=True),
+                                          "s_ext, how fast the extension stop stiffens")
+    flexion_stop_angle: float = declare(2.1, Field("rad", 0.5, 3.0, _ASSUMED), "theta_flex, where the flexion stop acts")
+    flexion_stop_torque: float = declare(1.0, Field("N m", 0.0, 100.0, _ASSUMED), "A_flex, flexion stop")
+    flexion_stop_scale: float = declare(0.15, Field("rad", 0.0, 1.0, _ASSUMED, low_open=True),
+                                        "s_flex, how fast the flexion stop stiffens")
     spasticity: Spasticity | None = None
     pulses: tuple[TorquePulse, ...] = ()
 
     def __post_init__(self) -> None:
-        _check("stiffness", self.stiffness, 0.0, 500.0, "N m/rad")
-        _check("rest_angle", self.rest_angle, -0.5, 2.5, "rad")
-        _check("damping", self.damping, 0.0, 50.0, "N m s/rad")
-        _check("extension_stop_torque", self.extension_stop_torque, 0.0, 100.0, "N m")
-        _check("extension_stop_scale", self.extension_stop_scale, 0.0, 1.0, "rad", low_open=True)
-        _check("flexion_stop_angle", self.flexion_stop_angle, 0.5, 3.0, "rad")
-        _check("flexion_stop_torque", self.flexion_stop_torque, 0.0, 100.0, "N m")
-        _check("flexion_stop_scale", self.flexion_stop_scale, 0.0, 1.0, "rad", low_open=True)
+        check_declared(self)
         object.__setattr__(self, "pulses", tuple(self.pulses))
 
     def passive_torque(self, knee: float, knee_velocity: float) -> float:

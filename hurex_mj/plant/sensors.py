@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import Field, check_declared, declare
 
 
 @dataclass(frozen=True)
@@ -34,14 +34,12 @@ class ChannelSpec:
     `noise_std` and `resolution` are in the channel's unit (rad, rad/s, N or bar).
     """
 
-    noise_std: float = 0.0
-    resolution: float = 0.0
-    delay: float = 0.0
+    noise_std: float = declare(0.0, Field("channel unit", 0.0, math.inf), "Gaussian noise, 1 sigma")
+    resolution: float = declare(0.0, Field("channel unit", 0.0, math.inf), "quantisation step (0 = none)")
+    delay: float = declare(0.0, Field("s", 0.0, math.inf), "pure delay (0 = none)")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            check_number(f"sensor {f.name}", value, 0.0)
+        check_declared(self, prefix="sensor ")
 
 
 @dataclass(frozen=True)

@@ -37,46 +37,54 @@ from typing import Iterator, Sequence
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
-
+from hurex_mj.core.fields import check_number
+from hurex_mj.core.units import MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
-from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
-from hurex_mj.plant.model import build_mjcf, resolve_indices
 from hurex_mj.physics.params import TwinParams, check_names
+from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
+from hurex_mj.plant.hip import Constant, Trajectory
+from hurex_mj.plant.model import build_mjcf
+from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
-from hurex_mj.tasks.trajectories import Constant, Trajectory
-from hurex_mj.core.units import PA_PER_BAR, PMA_REST_LENGTH_M
-from hurex_mj.core.fields import check_number
 from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
-CONTRACTION_BOUNDS_M = (0.0, 0.25 * PMA_REST_LENGTH_M)
+CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
 
 
 class PhysicallyImpossibleState(RuntimeError):
-    """The simulated state left what the device can physically do."""
+    """The simulated state left what the device can physically do.
 
-
-class KneePhysics(mjcf.Physics):
-    """dm_control Physics of the knee with named accessors (ground truth).
-
-    Cable tensions are not offered here: MuJoCo's ``actuator_force`` is only right after a
-    step with the twin's callbacks; :attr:`KneeTwin.cable_forces` derives them from the state.
+    ``time`` is the simulated time (s); ``scenario`` and ``controller`` are set when a run
+    of a scenario hit it, ``partial_output`` when a partial result (a video up to that
+    moment) was kept.
     """
 
-    def knee_angle(self) -> float:
-        """theta_k, rad."""
-        return float(self.named.data.qpos["knee"][0])
+    def __init__(self, message: str, *, time: float | None = None, scenario: str | None = None,
+                 controller: str | None = None, partial_output: str | None = None, reason: str | None = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.scenario = scenario
+        self.controller = controller
+        self.partial_output = partial_output
+        self.reason = reason if reason is not None else message
 
-    def hip_angle(self) -> float:
-        """theta_h, rad."""
-        return float(self.named.data.qpos["hip"][0])
+    def during(self, scenario: str, controller: str, time: float) -> "PhysicallyImpossibleState":
+        """The same state, named with the scenario, the controller and the time."""
+        return PhysicallyImpossibleState(f"scenario {scenario!r}, controller {controller!r}, t = {time:.3f} s: "
+                                         f"{self.reason}", time=time, scenario=scenario, controller=controller,
+                                         reason=self.reason)
 
-    def pressures_pa(self) -> np.ndarray:
-        """PMA pressures (flexor, extensor), Pa absolute."""
-        adr = self.model.actuator_actadr[:2]
-        return np.asarray(self.data.act[adr + 2])
+    def kept(self, partial_output: str | None, what: str = "video") -> "PhysicallyImpossibleState":
+        """The same state, saying where the partial `what` up to it is (None: none was kept)."""
+        where = (f" (the {what} up to that moment is in {partial_output})" if partial_output
+                 else f" (no {what} frame was kept)")
+        context = (f"scenario {self.scenario!r}, controller {self.controller!r}, t = {self.time:.3f} s: "
+                   if self.scenario is not None else "")
+        return PhysicallyImpossibleState(context + self.reason + where, time=self.time, scenario=self.scenario,
+                                         controller=self.controller, partial_output=partial_output,
+                                         reason=self.reason)
 
 
 class KneeTwin:
@@ -99,7 +107,7 @@ class KneeTwin:
         self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
-        self.indices = resolve_indices(self.model)
+        self.indices = self.physics.indices
         self.valves = valves or ProportionalValves(self.params.valve_area_max)
         self.sensor_spec = sensors or SensorSpec.ideal()
         self._seed = seed
@@ -132,8 +140,8 @@ class KneeTwin:
         self.data.qvel[idx.hip_dof] = hip_velocity
         self.data.qpos[idx.knee_qpos] = knee
         self.data.qvel[idx.knee_dof] = knee_velocity
-        for k, adr in enumerate(idx.pma_act_adr):
-            self.data.act[adr + 2] = pressures[k] * PA_PER_BAR + p.atmosphere_pa
+        for k, adr in enumerate(idx.pma_pressure):
+            self.data.act[adr] = pressures[k] * PA_PER_BAR + p.atmosphere_pa
         with self._callbacks.installed():
             mujoco.mj_forward(self.model, self.data)
         self._time_at_reset = self.data.time
@@ -197,23 +205,23 @@ class KneeTwin:
 
     @property
     def knee(self) -> float:
-        return float(self.data.qpos[self.indices.knee_qpos])
+        return self.physics.knee_angle()
 
     @property
     def knee_velocity(self) -> float:
-        return float(self.data.qvel[self.indices.knee_dof])
+        return self.physics.knee_velocity()
 
     @property
     def hip(self) -> float:
-        return float(self.data.qpos[self.indices.hip_qpos])
+        return self.physics.hip_angle()
 
     @property
     def hip_velocity(self) -> float:
-        return float(self.data.qvel[self.indices.hip_dof])
+        return self.physics.hip_velocity()
 
     @property
     def pressures_pa(self) -> np.ndarray:
-        return np.array([self.data.act[a + 2] for a in self.indices.pma_act_adr])
+        return self.physics.pressures_pa()
 
     @property
     def pressures_bar(self) -> np.ndarray:
@@ -227,7 +235,7 @@ class KneeTwin:
         from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
         callbacks (which would leave MuJoCo's default gain 1 in ``actuator_force``).
         """
-        return np.asarray(kernel.force_n(self.contractions * (100.0 / PMA_REST_LENGTH_M), self.pressures_bar))
+        return np.asarray(kernel.force_n(self.contractions * PERCENT_PER_M, self.pressures_bar))
 
     @property
     def contractions(self) -> np.ndarray:
@@ -244,12 +252,12 @@ class KneeTwin:
     @property
     def duties(self) -> np.ndarray:
         """The duties being applied (after clipping)."""
-        return np.array([self.data.ctrl[a] for a in self.indices.pma_actuators])
+        return self.physics.duties()
 
     @property
     def air_used_per_pma(self) -> np.ndarray:
         """Air drawn from the supply by each PMA since reset, kg (net of back-flow)."""
-        return np.array([self.data.act[a] for a in self.indices.pma_act_adr])
+        return self.physics.air_in_kg()
 
     @property
     def air_used(self) -> float:
@@ -259,16 +267,11 @@ class KneeTwin:
     @property
     def air_exhausted_per_pma(self) -> np.ndarray:
         """Air vented to atmosphere by each PMA since reset, kg."""
-        return np.array([self.data.act[a + 1] for a in self.indices.pma_act_adr])
+        return self.physics.air_out_kg()
 
     @property
     def air_exhausted(self) -> float:
         return float(self.air_exhausted_per_pma.sum())
-
-    @property
-    def hip_torque(self) -> float:
-        """Torque the hip drive applies to follow theta_h(t), N m."""
-        return float(self.data.actuator_force[self.indices.hip_actuator])
 
     @property
     def hip_trajectory(self) -> Trajectory:
@@ -307,8 +310,8 @@ class KneeTwin:
         p_max = self.params.supply_pa + margin_pa
         lo, hi = CONTRACTION_BOUNDS_M
         contractions = self.contractions
-        for k, adr in enumerate(idx.pma_act_adr):
-            pressure = d.act[adr + 2]
+        for k, adr in enumerate(idx.pma_pressure):
+            pressure = d.act[adr]
             if not 0.0 < pressure <= p_max:  # also false for NaN
                 self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
                                        f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
@@ -323,7 +326,7 @@ class KneeTwin:
             self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
 
     def _raise_impossible(self, what: str) -> None:
-        raise PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}")
+        raise PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}", time=self.time)
 
     def _warnings(self) -> dict[str, int]:
         numbers = self.data.warning.number

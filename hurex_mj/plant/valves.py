@@ -19,10 +19,11 @@ to inject faults (a weak or leaking valve, a stuck spool).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import Field, Pair, check_declared, declare, require
 
 
 class ValveBank(Protocol):
@@ -46,15 +47,18 @@ class ProportionalValves:
     ``leak_area`` (per PMA, m^2) an exhaust leak that is always open.
     """
 
-    max_area: float
-    area_scale: tuple[float, float] = (1.0, 1.0)
-    leak_area: tuple[float, float] = (0.0, 0.0)
+    max_area: float = declare(None, Field("m^2", 0.0, math.inf, "A_v(max) of eq 7", low_open=True),
+                              "orifice area of a fully open valve")
+    area_scale: tuple[float, float] = declare(
+        (1.0, 1.0), Pair(Field("-", 0.0, 4.0, "chosen: a blocked (0) to a four times larger valve")),
+        "orifice area of the (flexor, extensor) valves relative to nominal (a weak or blocked valve)")
+    leak_area: tuple[float, float] = declare(
+        (0.0, 0.0), Pair(Field("m^2", 0.0, 1.0e-5, "chosen: up to five nominal valves")),
+        "always-open exhaust leak of each PMA")
 
     def __post_init__(self) -> None:
-        check_number("max_area", self.max_area, 0.0, unit="m^2", low_open=True)
-        for name, values in (("area_scale", self.area_scale), ("leak_area", self.leak_area)):
-            if len(values) != 2 or any(not (v >= 0.0) for v in values):
-                raise ValueError(f"{name} must be two values in [0, inf), got {values!r}")
+        require(self, ("max_area",))
+        check_declared(self)
 
     def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
         u = clip_duty(duty)

@@ -1,7 +1,7 @@
 """Speed benchmark of the twin: simulated seconds per wall second, and the ratio to the
 same model stepped with MuJoCo's built-in actuators, measured in one run.
 
-``hurex-mj bench [--seconds S] [--repeats N]`` prints a table. Nothing here is asserted:
+``hurex-mj bench [--seconds S] [--repeats N]`` (:mod:`hurex_mj.cli.bench`) prints a table. Nothing here is asserted:
 these machines are shared and noisy, so only ratios from one run are meaningful.
 
 Cases (each steps 10 ms chunks, as a 100 Hz controller would):
@@ -18,16 +18,17 @@ for each registered controller on the paper's sine reference.
 
 from __future__ import annotations
 
-import argparse
 import time
-from typing import Callable, Sequence
+from typing import Callable
 
 import mujoco
 import numpy as np
 
-from hurex_mj.plant.model import build_mjcf
+from hurex_mj.controllers import CONTROLLERS, make_controller
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.model import build_mjcf
 from hurex_mj.plant.twin import KneeTwin
+from hurex_mj.tasks.references import make_reference
 
 _CHUNK_S = 0.01
 
@@ -91,9 +92,6 @@ def measure(seconds: float = 10.0, repeats: int = 3) -> dict[str, float]:
 
 def controller_ticks_us(ticks: int = 5000) -> dict[str, float]:
     """Median wall time of one ``controller.step`` (us) per registered controller."""
-    from hurex_mj.controllers import CONTROLLERS, make_controller
-    from hurex_mj.tasks.references import make_reference
-
     reference = make_reference("sine")
     measurement = KneeTwin().reset()
     samples = [reference.sample(0.01 * k) for k in range(ticks)]
@@ -117,17 +115,3 @@ def format_table(speeds: dict[str, float], seconds: float) -> str:
     for name, speed in speeds.items():
         lines.append(f"| {name} | {speed:.1f} | {speed / reference:.3f} |")
     return "\n".join(lines)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="hurex-mj bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per case")
-    parser.add_argument("--repeats", type=int, default=3, help="repeats per case (best is kept)")
-    args = parser.parse_args(argv)
-    if not args.seconds > 0:
-        parser.error(f"--seconds = {args.seconds} is outside the allowed range (0, inf)")
-    print(format_table(measure(args.seconds, args.repeats), args.seconds))
-    print("\n| controller | median tick (us, Python) | target |\n|---|---|---|")
-    for name, tick in controller_ticks_us().items():
-        print(f"| {name} | {tick:.1f} | <= 100 |")
-    return 0

@@ -21,8 +21,9 @@ Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never gr
 
 Reward per step: ``1 / (1 + (e / 1 deg)^2)`` with e the TRUE knee tracking error after
 the step (1 on the reference, 0.5 at 1 deg off). Discount 1. The episode lasts the
-scenario's run duration and starts, like every run, at rest at the reference's initial
-angle with the pressures that hold it at the default co-contraction (300 N).
+scenario's run duration and starts, like every run of the scenario, at rest at the
+reference's initial angle with the pressures that hold it at the scenario's initial mean
+cable tension (:func:`hurex_mj.sim.build.initial_mean_force`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import numpy as np
 from dm_env import specs
 
 from hurex_mj.sim import scenario as scenarios
+from hurex_mj.sim.build import build
 from hurex_mj.sim.runner import reset_on_reference
 
 #: Tracking error at which the reward halves, rad (1 degree).
@@ -47,11 +49,12 @@ class KneeEnv(dm_env.Environment):
 
     def __init__(self, scenario: scenarios.Scenario, *, control_timestep: float = 0.01,
                  duration: float | None = None) -> None:
-        setup = scenarios.build(scenario, scenario.run.controllers[0], duration=duration)
+        setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin
         self.reference = setup.reference
         self.duration = setup.duration
+        self._initial_mean_force = setup.initial_mean_force
         dt = self.twin.params.timestep
         steps = round(control_timestep / dt)
         if steps < 1 or abs(steps * dt - control_timestep) > 1e-9:
@@ -63,7 +66,7 @@ class KneeEnv(dm_env.Environment):
         self._needs_reset = True
 
     def reset(self) -> dm_env.TimeStep:
-        measurement = reset_on_reference(self.twin, self.reference)
+        measurement = reset_on_reference(self.twin, self.reference, self._initial_mean_force)
         self._step_index = 0
         self._needs_reset = False
         return dm_env.restart(self._observation(measurement))

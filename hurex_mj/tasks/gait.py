@@ -157,10 +157,8 @@ class FourierFit:
         `scale` converts units/convention (it is applied to every coefficient, so it must be
         a linear map with no offset, as those of :mod:`hurex_mj.core.conventions` are).
         """
-        return Fourier(period=period, a0=scale * self.a0,
-                       cos_coefficients=tuple(scale * a for a in self.cos_coefficients),
-                       sin_coefficients=tuple(scale * b for b in self.sin_coefficients),
-                       time_offset=phase * period)
+        return Fourier(period=period, a0=self.a0, cos_coefficients=self.cos_coefficients,
+                       sin_coefficients=self.sin_coefficients, time_offset=phase * period).scaled(scale)
 
 
 def fit_fourier(phase: np.ndarray, values: np.ndarray, harmonics: int = DEFAULT_HARMONICS) -> FourierFit:

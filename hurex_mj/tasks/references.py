@@ -1,12 +1,12 @@
 """Knee references (and the prescribed hip that goes with them) for the controllers.
 
 Every reference answers ``sample(t) -> ReferenceSample`` with analytic angle, velocity,
-acceleration and jerk of the knee and the hip's angle, velocity and acceleration (twin
-convention, rad; see :mod:`hurex_mj.core.conventions`), and exposes
+acceleration and jerk of the knee and the hip's angle, velocity, acceleration and jerk
+(twin convention, rad; see :mod:`hurex_mj.core.conventions`), and exposes
 
 - ``duration``: the natural length of a run, s;
-- ``hip``: the hip trajectory (a :mod:`hurex_mj.tasks.trajectories` object) to give to the twin,
-  ``KneeTwin(hip=reference.hip)``, so that plant and controller see the same hip;
+- ``hip``: the hip trajectory (a :mod:`hurex_mj.tasks.trajectories` object) to give to the
+  twin, ``KneeTwin(hip=reference.hip)``, so that plant and controller see the same hip;
 - ``knee``: the knee trajectory object (``derivatives(t)`` -> angle ... jerk).
 
 | kind | class | default |
@@ -16,49 +16,70 @@ convention, rad; see :mod:`hurex_mj.core.conventions`), and exposes
 | ``chirp`` | :class:`ChirpReference` | 10 deg linear chirp 0.05 -> 0.5 Hz over 60 s |
 | ``gait`` | :class:`GaitReference` | Olshen et al. (1989) mean hip and knee, 6-harmonic Fourier fit, 1.1 s stride, 10 strides |
 
-User-facing angles are in degrees with a ``_deg`` suffix (hip as anatomical flexion,
-knee offsets relative to the hanging position), times in s.
+Options are declared fields (unit, range, source; the scenario schema's tables come from
+them) whose names end in their unit (``_deg``, ``_s``, ``_hz``); angles are in degrees
+(hip as anatomical flexion, knee offsets relative to the hanging position).
 :func:`make_reference` builds one by name; a bad option raises ``ValueError`` naming the
-option, its unit and its allowed range.
+option, its unit and its allowed range. The 0.1 names without unit (``period``,
+``start_time`` ...) are still accepted there, with a ``DeprecationWarning``, until 0.3.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields
 
 from hurex_mj.core import conventions
-from hurex_mj.tasks import gait
-from hurex_mj.controllers.base import ReferenceSample
+from hurex_mj.core.fields import Field, FieldError, check_declared, declare, declared
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.fields import check_number
-from hurex_mj.tasks.trajectories import Constant, Fourier, Sine
+from hurex_mj.tasks import gait
+from hurex_mj.tasks.trajectories import Chirp, Constant, Fourier, Sine, SmoothStep
 
 _DEG = math.pi / 180.0
 #: Knee range the references must stay within: the nominal twin's joint limit, rad.
 KNEE_LIMIT = TwinParams().knee_limit
 
+_ANGLE = Field("deg", -80.0, 80.0, "within the knee's +-86 deg joint limit")
+_AMPLITUDE = Field("deg", 0.0, 80.0, "within the knee's +-86 deg joint limit")
+_HIP = Field("deg", -60.0, 120.0, "anatomical hip flexion range")
+_LENGTH = Field("s", 0.0, 3600.0, "up to the longest run", low_open=True)
+_CYCLES = Field("cycles", 0.0, 1000.0, "", low_open=True)
 
-def _check(name: str, value, low: float, high: float, unit: str, low_open: bool = False,
-           high_open: bool = False) -> float:
-    return check_number(name, value, low, high, unit, low_open=low_open, high_open=high_open)
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """Desired knee motion at one instant (twin convention, + = flexion).
+
+    | field | unit |
+    |---|---|
+    | angle | rad |
+    | velocity | rad/s |
+    | acceleration | rad/s^2 |
+    | jerk | rad/s^3 |
+    | hip_angle, hip_velocity, hip_acceleration, hip_jerk | rad, rad/s, rad/s^2, rad/s^3 (the prescribed hip input, known to the trainer) |
+    """
+
+    angle: float
+    velocity: float = 0.0
+    acceleration: float = 0.0
+    jerk: float = 0.0
+    hip_angle: float = 0.0
+    hip_velocity: float = 0.0
+    hip_acceleration: float = 0.0
+    hip_jerk: float = 0.0
 
 
 def _check_knee_range(kind: str, low: float, high: float) -> None:
     if low < -KNEE_LIMIT or high > KNEE_LIMIT:
-        raise ValueError(
-            f"the {kind} reference spans knee angles {low / _DEG:.1f} to {high / _DEG:.1f} deg, outside the "
-            f"twin's knee range [-{KNEE_LIMIT / _DEG:.1f}, {KNEE_LIMIT / _DEG:.1f}] deg: reduce the amplitude "
-            "or the offset")
-
-
-def _hip_from_option(hip_flexion_deg: float) -> float:
-    _check("hip_flexion_deg", hip_flexion_deg, -60.0, 120.0, "deg")
-    return conventions.hip_from_flexion(hip_flexion_deg)
+        allowed = f"[-{KNEE_LIMIT / _DEG:.1f}, {KNEE_LIMIT / _DEG:.1f}] deg"
+        raise FieldError("reference", (low, high), allowed,
+                         f"the {kind} reference spans knee angles {low / _DEG:.1f} to {high / _DEG:.1f} deg, outside "
+                         f"the twin's knee range {allowed}: reduce the amplitude or the offset")
 
 
 class _Reference:
-    """Common sampling: knee from ``self.knee.derivatives``, hip from ``self.hip``."""
+    """Common sampling and checks: knee from ``self.knee.derivatives``, hip from ``self.hip``."""
 
     knee: object
     hip: object
@@ -70,6 +91,22 @@ class _Reference:
                                hip_angle=hip_angle, hip_velocity=hip_velocity,
                                hip_acceleration=hip_acceleration, hip_jerk=hip_jerk)
 
+    def _hold_hip(self, hip_flexion_deg: float) -> float:
+        """Check the declared options, hold the hip at `hip_flexion_deg`; returns theta_h, rad."""
+        check_declared(self)
+        theta_h = conventions.hip_from_flexion(hip_flexion_deg)
+        object.__setattr__(self, "hip", Constant(theta_h))
+        return theta_h
+
+    def _oscillate(self, kind: str, offset_deg: float, amplitude_deg: float) -> tuple[float, float]:
+        """(centre, amplitude), rad, of an oscillation about hanging + offset, checked
+        against the knee range; the hip is held at the reference's hip flexion."""
+        theta_h = self._hold_hip(self.hip_flexion_deg)
+        centre = conventions.hanging_knee(theta_h) + offset_deg * _DEG
+        amplitude = amplitude_deg * _DEG
+        _check_knee_range(kind, centre - amplitude, centre + amplitude)
+        return centre, amplitude
+
 
 @dataclass(frozen=True)
 class SineReference(_Reference):
@@ -79,151 +116,74 @@ class SineReference(_Reference):
     about the hanging position (theta_k + theta_h = 0).
     """
 
-    amplitude_deg: float = 10.0
-    period: float = 20.0
-    cycles: float = 3.0
-    offset_deg: float = 0.0
-    phase_deg: float = 0.0
-    hip_flexion_deg: float = 0.0
+    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude (paper section 5: 10 deg)")
+    period_s: float = declare(20.0, _LENGTH, "period (paper section 5: 20 s)")
+    cycles: float = declare(3.0, _CYCLES, "number of periods (run length = cycles x period)")
+    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
+    phase_deg: float = declare(0.0, Field("deg", -360.0, 360.0), "phase at t = 0")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
     knee: Sine = field(init=False, repr=False)
     hip: Constant = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check("amplitude_deg", self.amplitude_deg, 0.0, 80.0, "deg")
-        _check("period", self.period, 0.0, 3600.0, "s", low_open=True)
-        _check("cycles", self.cycles, 0.0, 1000.0, "cycles", low_open=True)
-        _check("offset_deg", self.offset_deg, -80.0, 80.0, "deg")
-        _check("phase_deg", self.phase_deg, -360.0, 360.0, "deg")
-        theta_h = _hip_from_option(self.hip_flexion_deg)
-        centre = conventions.hanging_knee(theta_h) + self.offset_deg * _DEG
-        amplitude = self.amplitude_deg * _DEG
-        _check_knee_range("sine", centre - amplitude, centre + amplitude)
-        object.__setattr__(self, "knee", Sine(amplitude=amplitude, period=self.period, offset=centre,
+        centre, amplitude = self._oscillate("sine", self.offset_deg, self.amplitude_deg)
+        object.__setattr__(self, "knee", Sine(amplitude=amplitude, period=self.period_s, offset=centre,
                                               phase=self.phase_deg * _DEG))
-        object.__setattr__(self, "hip", Constant(theta_h))
 
     @property
     def duration(self) -> float:
-        return self.cycles * self.period
-
-
-@dataclass(frozen=True)
-class SmoothStep:
-    """A C3 step: start + height * s(tau), tau = (t - t0) / rise_time clipped to [0, 1],
-    s = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7.
-
-    Velocity, acceleration and jerk are zero at both ends and continuous, so the
-    feed-forward (which needs the jerk for the force rate) sees no jump.
-    """
-
-    start: float
-    height: float
-    start_time: float
-    rise_time: float
-
-    def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        tau = (t - self.start_time) / self.rise_time
-        if tau <= 0.0:
-            return self.start, 0.0, 0.0, 0.0
-        if tau >= 1.0:
-            return self.start + self.height, 0.0, 0.0, 0.0
-        t2 = tau * tau
-        t3 = t2 * tau
-        s = t2 * t2 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
-        ds = t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
-        dds = t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
-        ddds = tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
-        h, d = self.height, self.rise_time
-        return self.start + h * s, h * ds / d, h * dds / d ** 2, h * ddds / d ** 3
-
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.derivatives(t)[:3]
+        return self.cycles * self.period_s
 
 
 @dataclass(frozen=True)
 class StepReference(_Reference):
     """A smoothed step of the knee: from `initial_deg` to `initial_deg + amplitude_deg`
-    (both relative to hanging), starting at `start_time` s, rising in `rise_time` s
-    (C3 polynomial, see :class:`SmoothStep`), then held for `hold` s."""
+    (both relative to hanging), starting at `start_s`, rising in `rise_time_s` (C3
+    polynomial, see :class:`~hurex_mj.tasks.trajectories.SmoothStep`), then held for `hold_s`."""
 
-    amplitude_deg: float = 10.0
-    rise_time: float = 0.5
-    start_time: float = 1.0
-    hold: float = 3.5
-    initial_deg: float = 0.0
-    hip_flexion_deg: float = 0.0
+    amplitude_deg: float = declare(10.0, Field("deg", -80.0, 80.0, "within the knee's joint limit"), "step height")
+    rise_time_s: float = declare(0.5, Field("s", 0.0, 60.0, low_open=True), "rise time of the C3 step")
+    start_s: float = declare(1.0, Field("s", 0.0, 3600.0), "when the step starts")
+    hold_s: float = declare(3.5, Field("s", 0.0, 3600.0), "how long the end angle is held")
+    initial_deg: float = declare(0.0, _ANGLE, "angle before the step, relative to hanging")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
     knee: SmoothStep = field(init=False, repr=False)
     hip: Constant = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check("amplitude_deg", self.amplitude_deg, -80.0, 80.0, "deg")
-        _check("rise_time", self.rise_time, 0.0, 60.0, "s", low_open=True)
-        _check("start_time", self.start_time, 0.0, 3600.0, "s")
-        _check("hold", self.hold, 0.0, 3600.0, "s")
-        _check("initial_deg", self.initial_deg, -80.0, 80.0, "deg")
-        theta_h = _hip_from_option(self.hip_flexion_deg)
+        theta_h = self._hold_hip(self.hip_flexion_deg)
         start = conventions.hanging_knee(theta_h) + self.initial_deg * _DEG
         end = start + self.amplitude_deg * _DEG
         _check_knee_range("step", min(start, end), max(start, end))
-        object.__setattr__(self, "knee", SmoothStep(start, end - start, self.start_time, self.rise_time))
-        object.__setattr__(self, "hip", Constant(theta_h))
+        object.__setattr__(self, "knee", SmoothStep(start, end - start, self.start_s, self.rise_time_s))
 
     @property
     def duration(self) -> float:
-        return self.start_time + self.rise_time + self.hold
-
-
-@dataclass(frozen=True)
-class Chirp:
-    """offset + A sin(phi(t)), phi = 2 pi (f0 t + (f1 - f0) t^2 / (2 T)): frequency f0 at t = 0
-    rising linearly to f1 at t = T (and on beyond T with the same law)."""
-
-    amplitude: float
-    offset: float
-    start_frequency: float
-    end_frequency: float
-    sweep_time: float
-
-    def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        rate = (self.end_frequency - self.start_frequency) / self.sweep_time
-        phi = 2.0 * math.pi * (self.start_frequency * t + 0.5 * rate * t * t)
-        dphi = 2.0 * math.pi * (self.start_frequency + rate * t)
-        ddphi = 2.0 * math.pi * rate
-        s, c, a = math.sin(phi), math.cos(phi), self.amplitude
-        return (self.offset + a * s, a * c * dphi, a * (c * ddphi - s * dphi * dphi),
-                -a * (c * dphi ** 3 + 3.0 * s * dphi * ddphi))
-
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.derivatives(t)[:3]
+        return self.start_s + self.rise_time_s + self.hold_s
 
 
 @dataclass(frozen=True)
 class ChirpReference(_Reference):
     """A linear chirp of the knee about hanging + `offset_deg`: `amplitude_deg`, frequency
-    from `start_frequency` to `end_frequency` Hz over `duration` s; hip held still."""
+    from `start_frequency_hz` to `end_frequency_hz` over `duration_s`; hip held still."""
 
-    amplitude_deg: float = 10.0
-    start_frequency: float = 0.05
-    end_frequency: float = 0.5
-    duration: float = 60.0
-    offset_deg: float = 0.0
-    hip_flexion_deg: float = 0.0
+    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude")
+    start_frequency_hz: float = declare(0.05, Field("Hz", 0.0, 10.0), "frequency at t = 0")
+    end_frequency_hz: float = declare(0.5, Field("Hz", 0.0, 10.0), "frequency at the end of the sweep")
+    duration_s: float = declare(60.0, _LENGTH, "sweep time (and the run's default length)")
+    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
     knee: Chirp = field(init=False, repr=False)
     hip: Constant = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check("amplitude_deg", self.amplitude_deg, 0.0, 80.0, "deg")
-        _check("start_frequency", self.start_frequency, 0.0, 10.0, "Hz")
-        _check("end_frequency", self.end_frequency, 0.0, 10.0, "Hz")
-        _check("duration", self.duration, 0.0, 3600.0, "s", low_open=True)
-        _check("offset_deg", self.offset_deg, -80.0, 80.0, "deg")
-        theta_h = _hip_from_option(self.hip_flexion_deg)
-        centre = conventions.hanging_knee(theta_h) + self.offset_deg * _DEG
-        amplitude = self.amplitude_deg * _DEG
-        _check_knee_range("chirp", centre - amplitude, centre + amplitude)
-        object.__setattr__(self, "knee", Chirp(amplitude, centre, self.start_frequency, self.end_frequency,
-                                               self.duration))
-        object.__setattr__(self, "hip", Constant(theta_h))
+        centre, amplitude = self._oscillate("chirp", self.offset_deg, self.amplitude_deg)
+        object.__setattr__(self, "knee", Chirp(amplitude, centre, self.start_frequency_hz, self.end_frequency_hz,
+                                               self.duration_s))
+
+    @property
+    def duration(self) -> float:
+        return self.duration_s
 
 
 @dataclass(frozen=True)
@@ -231,54 +191,86 @@ class GaitReference(_Reference):
     """Hip and knee of the measured mean gait (Olshen et al. 1989, see :mod:`hurex_mj.tasks.gait`).
 
     Both are `harmonics`-harmonic Fourier fits of the across-subject means, played with a
-    stride of `stride_period` s from the gait phase `phase` (0 = heel strike),
-    converted to the twin's convention by :mod:`hurex_mj.core.conventions`. `knee_scale`
-    scales the knee excursion about its mean (1 = the measured gait), for gentler
-    exercises.
+    stride of `stride_period_s` from the gait phase `phase` (0 = heel strike), converted
+    to the twin's convention by :mod:`hurex_mj.core.conventions`. `knee_scale` scales the
+    knee excursion about its mean (1 = the measured gait), for gentler exercises.
     """
 
-    stride_period: float = 1.1
-    cycles: float = 10.0
-    harmonics: int = gait.DEFAULT_HARMONICS
-    phase: float = 0.0
-    knee_scale: float = 1.0
+    stride_period_s: float = declare(1.1, Field("s", 0.5, 60.0, "walking (about 1.1 s) to the slow trainer"),
+                                     "stride period")
+    cycles: float = declare(10.0, Field("strides", 0.0, 1000.0, low_open=True), "number of strides")
+    harmonics: int = declare(gait.DEFAULT_HARMONICS, Field("", 1, 9, "the 20 data points fit up to 9",
+                                                           integer=True), "harmonics of the Fourier fit")
+    phase: float = declare(0.0, Field("cycles", 0.0, 1.0), "gait phase at t = 0 (0 = heel strike)")
+    knee_scale: float = declare(1.0, Field("-", 0.0, 1.0, low_open=True), "knee excursion about its mean")
     knee: Fourier = field(init=False, repr=False)
     hip: Fourier = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check("stride_period", self.stride_period, 0.5, 60.0, "s")
-        _check("cycles", self.cycles, 0.0, 1000.0, "strides", low_open=True)
-        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, int) or not 1 <= self.harmonics <= 9:
-            raise ValueError(f"harmonics = {self.harmonics!r} is outside the allowed range [1, 9] (an integer)")
-        _check("phase", self.phase, 0.0, 1.0, "cycles")
-        _check("knee_scale", self.knee_scale, 0.0, 1.0, "-", low_open=True)
-        hip, knee = gait.twin_trajectories(self.stride_period, self.harmonics, self.phase)
+        check_declared(self)
+        hip, knee = gait.twin_trajectories(self.stride_period_s, self.harmonics, self.phase)
         if self.knee_scale != 1.0:
-            knee = Fourier(period=knee.period, a0=knee.a0,
-                           cos_coefficients=tuple(self.knee_scale * a for a in knee.cos_coefficients),
-                           sin_coefficients=tuple(self.knee_scale * b for b in knee.sin_coefficients),
-                           time_offset=knee.time_offset)
+            knee = knee.scaled(self.knee_scale, about_mean=True)
         object.__setattr__(self, "knee", knee)
         object.__setattr__(self, "hip", hip)
 
     @property
     def duration(self) -> float:
-        return self.cycles * self.stride_period
+        return self.cycles * self.stride_period_s
 
 
 REFERENCES = {"sine": SineReference, "step": StepReference, "chirp": ChirpReference, "gait": GaitReference}
 
+#: 0.1 option names -> their unit-suffixed 0.2 names (accepted until 0.3).
+DEPRECATED_OPTIONS = {
+    "sine": {"period": "period_s"},
+    "step": {"rise_time": "rise_time_s", "start_time": "start_s", "hold": "hold_s"},
+    "chirp": {"start_frequency": "start_frequency_hz", "end_frequency": "end_frequency_hz", "duration": "duration_s"},
+    "gait": {"stride_period": "stride_period_s"},
+}
 
-def make_reference(kind: str, **options):
+
+def reference_options(kind: str) -> dict[str, object]:
+    """Option name -> spec of reference `kind` (ValueError for an unknown kind)."""
+    return declared(_lookup(kind))
+
+
+def reference_defaults(kind: str) -> dict[str, object]:
+    """Option name -> default of reference `kind`."""
+    return {f.name: f.default for f in fields(_lookup(kind)) if f.init}
+
+
+def renamed_options(kind: str, options: dict[str, object], where: str = "") -> dict[str, object]:
+    """`options` with 0.1 names replaced by their 0.2 names, warning once per name."""
+    renames = DEPRECATED_OPTIONS.get(kind, {})
+    result = {}
+    for name, value in options.items():
+        new = renames.get(name)
+        if new is not None:
+            if new in options:
+                raise ValueError(f"{where}give either {new} or its deprecated name {name}, not both")
+            warnings.warn(f"{where}reference option {name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)",
+                          DeprecationWarning, stacklevel=3)
+            name = new
+        result[name] = value
+    return result
+
+
+def _lookup(kind: str) -> type:
+    try:
+        return REFERENCES[kind]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown reference kind {kind!r}; valid kinds: {', '.join(REFERENCES)}") from None
+
+
+def make_reference(kind: str, **options) -> _Reference:
     """Build the reference `kind` (one of :data:`REFERENCES`) with keyword `options`.
 
     Unknown kinds and unknown options raise ``ValueError`` listing the valid ones.
     """
-    try:
-        cls = REFERENCES[kind]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown reference kind {kind!r}; valid kinds: {', '.join(REFERENCES)}") from None
-    valid = [f.name for f in fields(cls) if f.init]
+    cls = _lookup(kind)
+    options = renamed_options(kind, options)
+    valid = list(reference_options(kind))
     unknown = sorted(set(options) - set(valid))
     if unknown:
         raise ValueError(f"unknown option(s) {', '.join(unknown)} for the {kind} reference; "
@@ -286,5 +278,6 @@ def make_reference(kind: str, **options):
     return cls(**options)
 
 
-__all__ = ["SineReference", "StepReference", "ChirpReference", "GaitReference", "SmoothStep", "Chirp",
-           "REFERENCES", "make_reference", "KNEE_LIMIT"]
+__all__ = ["ReferenceSample", "SineReference", "StepReference", "ChirpReference", "GaitReference", "SmoothStep",
+           "Chirp", "REFERENCES", "DEPRECATED_OPTIONS", "make_reference", "reference_options", "reference_defaults",
+           "renamed_options", "KNEE_LIMIT"]

@@ -12,41 +12,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from hurex_mj.core.fields import check_number
-
-
-class Trajectory(Protocol):
-    def state(self, t: float) -> tuple[float, float, float]:
-        """(angle rad, velocity rad/s, acceleration rad/s^2) at time t s."""
-        ...
-
-
-class SmoothTrajectory(Trajectory, Protocol):
-    def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        """(angle rad, velocity rad/s, acceleration rad/s^2, jerk rad/s^3) at time t s."""
-        ...
+from hurex_mj.plant.hip import Constant, Trajectory
 
 
 def sample(trajectory: Trajectory, times: Sequence[float]) -> np.ndarray:
     """Evaluate a trajectory at `times` (s): array of shape (len(times), 3)."""
     return np.array([trajectory.state(float(t)) for t in times])
-
-
-@dataclass(frozen=True)
-class Constant:
-    """A constant angle, rad."""
-
-    angle: float = 0.0
-
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.angle, 0.0, 0.0
-
-    def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        return self.angle, 0.0, 0.0, 0.0
 
 
 @dataclass(frozen=True)
@@ -88,6 +64,14 @@ class Fourier:
         check_number("period", self.period, 0.0, unit="s", low_open=True)
         if len(self.cos_coefficients) != len(self.sin_coefficients):
             raise ValueError("cos_coefficients and sin_coefficients must have the same length")
+
+    def scaled(self, factor: float, *, about_mean: bool = False) -> "Fourier":
+        """The series times `factor` (every coefficient), or with `about_mean` only its
+        excursion about the mean a0 (the harmonics)."""
+        return Fourier(period=self.period, a0=self.a0 if about_mean else factor * self.a0,
+                       cos_coefficients=tuple(factor * a for a in self.cos_coefficients),
+                       sin_coefficients=tuple(factor * b for b in self.sin_coefficients),
+                       time_offset=self.time_offset)
 
     def state(self, t: float) -> tuple[float, float, float]:
         return self.derivatives(t)[:3]
@@ -141,3 +125,63 @@ class Sampled:
         velocity = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
         acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / h**2
         return angle, velocity, acceleration
+
+
+@dataclass(frozen=True)
+class SmoothStep:
+    """A C3 step: start + height * s(tau), tau = (t - t0) / rise_time clipped to [0, 1],
+    s = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7.
+
+    Velocity, acceleration and jerk are zero at both ends and continuous, so the
+    feed-forward (which needs the jerk for the force rate) sees no jump.
+    """
+
+    start: float
+    height: float
+    start_time: float
+    rise_time: float
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float]:
+        tau = (t - self.start_time) / self.rise_time
+        if tau <= 0.0:
+            return self.start, 0.0, 0.0, 0.0
+        if tau >= 1.0:
+            return self.start + self.height, 0.0, 0.0, 0.0
+        t2 = tau * tau
+        t3 = t2 * tau
+        s = t2 * t2 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
+        ds = t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
+        dds = t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
+        ddds = tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
+        h, d = self.height, self.rise_time
+        return self.start + h * s, h * ds / d, h * dds / d ** 2, h * ddds / d ** 3
+
+    def state(self, t: float) -> tuple[float, float, float]:
+        return self.derivatives(t)[:3]
+
+
+@dataclass(frozen=True)
+class Chirp:
+    """offset + A sin(phi(t)), phi = 2 pi (f0 t + (f1 - f0) t^2 / (2 T)): frequency f0 at t = 0
+    rising linearly to f1 at t = T (and on beyond T with the same law)."""
+
+    amplitude: float
+    offset: float
+    start_frequency: float
+    end_frequency: float
+    sweep_time: float
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float]:
+        rate = (self.end_frequency - self.start_frequency) / self.sweep_time
+        phi = 2.0 * math.pi * (self.start_frequency * t + 0.5 * rate * t * t)
+        dphi = 2.0 * math.pi * (self.start_frequency + rate * t)
+        ddphi = 2.0 * math.pi * rate
+        s, c, a = math.sin(phi), math.cos(phi), self.amplitude
+        return (self.offset + a * s, a * c * dphi, a * (c * ddphi - s * dphi * dphi),
+                -a * (c * dphi ** 3 + 3.0 * s * dphi * ddphi))
+
+    def state(self, t: float) -> tuple[float, float, float]:
+        return self.derivatives(t)[:3]
+
+
+__all__ = ["Trajectory", "Constant", "Sine", "Fourier", "Sampled", "SmoothStep", "Chirp", "sample"]

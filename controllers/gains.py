@@ -1,0 +1,70 @@
+"""FeedbackGains: the gains and settings of the feedback path, declared once with unit, range and source.
+
+Shared by both controllers (the feed-forward controller keeps the baseline's feedback
+exactly, so a comparison isolates the feed-forward). The values were tuned on the twin
+for the issue's targets on the paper's sine (force loop: kp k_f T ~ 0.36 at the
+~3,600 N/s per unit duty of a PMA filling from the 6 bar supply, ~0.13 when exhausting);
+see :mod:`hurex_mj.controllers.impedance_pid` for why each term is there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
+from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, declared, defaults
+
+_TUNED = "tuned on the twin (controllers/impedance_pid.py)"
+_POSITIVE = dict(low=0.0, high=math.inf, low_open=True)
+
+VELOCITY_SOURCES = ("estimate", "sensor")
+ANTI_WINDUP = ("back_calculation", "conditional", "none")
+
+
+@dataclass(frozen=True)
+class FeedbackGains:
+    """Impedance, force-split, force-PID and estimator settings (see the module docstring)."""
+
+    sample_time: float = declare(0.01, Field("s", source="paper: the 100 Hz CompactRIO", **_POSITIVE),
+                                 "controller period")
+    stiffness: float = declare(30.0, Field("N m/rad", 0.0, math.inf, _TUNED), "impedance stiffness K")
+    damping: float = declare(2.0, Field("N m s/rad", 0.0, math.inf, _TUNED), "impedance damping D")
+    integral_gain: float = declare(100.0, Field("N m/(rad s)", 0.0, math.inf, _TUNED),
+                                   "impedance integral gain K_i (0 = the paper's pure PD)")
+    integral_limit: float = declare(20.0, Field("N m", 0.0, math.inf, _TUNED), "clamp of the integral torque")
+    cocontraction_force: float = declare(DEFAULT_MEAN_FORCE_N, Field("N", 0.0, math.inf, "chosen: both cables in tension"),
+                                         "mean cable tension F_n (must exceed min_force)")
+    min_force: float = declare(30.0, Field("N", source="chosen: a cable never goes slack", **_POSITIVE),
+                               "lowest cable force reference")
+    force_kp: float = declare(0.01, Field("1/N", 0.0, math.inf, _TUNED), "force PID proportional gain, duty per N")
+    force_ki: float = declare(0.01, Field("1/(N s)", 0.0, math.inf, _TUNED), "force PID integral gain")
+    force_kd: float = declare(0.0, Field("s/N", 0.0, math.inf, _TUNED), "force PID derivative gain")
+    force_filter_time: float = declare(0.02, Field("s", 0.0, math.inf, _TUNED), "force PID derivative filter")
+    estimator_bandwidth: float = declare(12.0, Field("rad/s", source=_TUNED, **_POSITIVE),
+                                         "knee tracking filter bandwidth")
+    estimator_damping: float = declare(1.0, Field("-", source=_TUNED, **_POSITIVE), "knee tracking filter damping")
+    velocity_source: str = declare("estimate", Choice(VELOCITY_SOURCES),
+                                   "knee velocity from the estimator or the sensor")
+    anti_windup: str = declare("back_calculation", Choice(ANTI_WINDUP), "force PID integrator rule")
+
+    def __post_init__(self) -> None:
+        check_declared(self)
+        if self.cocontraction_force <= self.min_force:
+            allowed = f"({self.min_force:g}, inf) N"
+            raise FieldError("cocontraction_force", self.cocontraction_force, allowed,
+                             f"cocontraction_force = {self.cocontraction_force!r} N is outside the allowed range "
+                             f"{allowed}: it must exceed min_force")
+
+
+#: The default gains as a plain mapping (0.1 API).
+DEFAULTS = {name: value for name, value in defaults(FeedbackGains).items()
+            if isinstance(value, float) and name != "sample_time"}
+
+
+def gain_names() -> list[str]:
+    """Every field of FeedbackGains, in declaration order."""
+    return list(declared(FeedbackGains))
+
+
+__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "gain_names"]

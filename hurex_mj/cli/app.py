@@ -1,0 +1,70 @@
+"""The one argparse tree of ``hurex-mj``: every subcommand, the dispatch and its exit statuses.
+
+| command | module |
+|---|---|
+| `run SCENARIO` | :mod:`hurex_mj.cli.run` |
+| `paper` | :mod:`hurex_mj.cli.paper` |
+| `scenarios`, `params`, `schema` | :mod:`hurex_mj.cli.info` |
+| `demo` | :mod:`hurex_mj.cli.demo` |
+| `bench` | :mod:`hurex_mj.cli.bench` |
+| `video SCENARIO` | :mod:`hurex_mj.cli.video` |
+
+Exit status: 0 success; 2 bad input (scenario file, option value), with a one-line
+message naming the file, the key and the allowed range; 3 a physically impossible state
+(the message names the scenario, the controller and the time); 1 other failures (e.g.
+`paper --video` where no OpenGL context can be made, reported before any run). A new
+subcommand is a module with a ``Command`` registered in :data:`COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Sequence
+
+from hurex_mj.cli import bench, demo, info, paper, run, video
+from hurex_mj.cli.common import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, PROG, Command, CommandFailed,
+                                 one_line)
+from hurex_mj.plant.twin import PhysicallyImpossibleState
+
+COMMANDS: dict[str, Command] = {
+    "run": run.COMMAND,
+    "paper": paper.COMMAND,
+    "scenarios": info.SCENARIOS,
+    "params": info.PARAMS,
+    "schema": info.SCHEMA,
+    "demo": demo.COMMAND,
+    "bench": bench.COMMAND,
+    "video": video.COMMAND,
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description="MuJoCo digital twin of the HuREx knee exoskeleton.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, command in COMMANDS.items():
+        command.add_arguments(sub.add_parser(name, help=command.help, description=command.help))
+    return parser
+
+
+def run_command(argv: Sequence[str]) -> int:
+    """Parse `argv` and run its subcommand; returns the exit status."""
+    argv = list(argv)
+    args = build_parser().parse_args(argv)
+    args.argv = argv
+    tic = time.perf_counter()
+    try:
+        status = COMMANDS[args.command].handler(args)
+    except PhysicallyImpossibleState as exc:
+        print(f"{PROG}: physically impossible state: {exc}", file=sys.stderr)
+        return EXIT_IMPOSSIBLE
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except CommandFailed as exc:
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    if args.command in ("run", "paper"):
+        print(f"{PROG} {args.command}: {time.perf_counter() - tic:.1f} s", file=sys.stderr)
+    return status

@@ -1,0 +1,51 @@
+"""What every subcommand shares: exit statuses, the one-line error, and argument types from declared fields."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from hurex_mj.core.fields import Field, FieldError, Spec
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_IMPOSSIBLE = 0, 1, 2, 3
+PROG = "hurex-mj"
+
+
+class CommandFailed(RuntimeError):
+    """A handler's failure reported as one line, exit status 1 (e.g. no OpenGL for --video)."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: help line, argument builder, handler(args) -> exit status."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    handler: Callable[[argparse.Namespace], int]
+
+
+def one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+def field_type(spec: Spec, what: str = "a number") -> Callable[[str], Any]:
+    """An argparse ``type=`` that parses a flag's text and checks it with the flag's
+    declaration: bad input is argparse's usage error (exit 2) naming the allowed range."""
+    def parse(text: str) -> Any:
+        value: Any = text
+        if isinstance(spec, Field):
+            try:
+                value = int(text) if spec.integer else float(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        try:
+            return spec.check("value", value)
+        except FieldError as exc:
+            raise argparse.ArgumentTypeError(f"{text} is outside the allowed range {exc.allowed}") from None
+    parse.__name__ = what
+    return parse
+
+
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "PROG", "CommandFailed", "Command",
+           "one_line", "field_type"]

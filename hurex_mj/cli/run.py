@@ -1,0 +1,49 @@
+"""``hurex-mj run SCENARIO``: one scenario with one or all of its controllers; log, metrics.json, PNGs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hurex_mj.analysis.plots import plot_comparison
+from hurex_mj.analysis.records import controller_label
+from hurex_mj.cli.common import EXIT_OK, Command, field_type
+from hurex_mj.cli.progress import progress_bar
+from hurex_mj.experiments.runs import execute
+from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.scenario import load_scenario
+from hurex_mj.sim.schema import DURATION
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="shipped scenario name (see `hurex-mj scenarios`) or path to a .toml file")
+    parser.add_argument("--controller", help="controller name (default: every controller the scenario lists)")
+    parser.add_argument("--out", type=Path, default=Path("out/run"), help="output folder (default: out/run)")
+    parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
+                        help=f"override the run length, s, {DURATION.range_text()} (quick runs)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+
+def handle(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    controllers = [args.controller] if args.controller else list(scenario.run.controllers)
+    records = []
+    for name in controllers:
+        print(f"running {scenario.name} with {controller_label(name)} ...", file=sys.stderr, flush=True)
+        record = execute(str(scenario.source), name, args.out, duration=args.duration,
+                         figures=not args.no_figures, progress=progress_bar(f"{scenario.name} / {name}"))
+        records.append(record)
+        print(f"{scenario.name} / {name}: RMSE {record['rmse_deg']:.4f} deg, max {record['max_abs_error_deg']:.4f} deg, "
+              f"lag {record['phase_lag_s']:.4f} s, air {record['air_used_g']:.3f} g ({record['air_used_nl']:.2f} NL), "
+              f"{record['valve_reversals']} reversals, tick {record['tick_mean_us']:.1f} us, "
+              f"files in {args.out / record['folder']}")
+    if len(records) > 1 and not args.no_figures:
+        logs = {r["controller"]: RunLog.load_npz(args.out / r["folder"] / "log.npz") for r in records}
+        path = plot_comparison(logs, args.out / scenario.name / "comparison.png",
+                               f"{scenario.name}: " + " vs ".join(controller_label(c) for c in logs))
+        print(f"comparison figure: {path}")
+    return EXIT_OK
+
+
+COMMAND = Command("run one scenario with one or all of its controllers", add_arguments, handle)

@@ -1,0 +1,165 @@
+"""``hurex-mj paper``: run the chosen sets with every controller, write metrics.json and REPORT.md.
+
+| path (under the output folder) | content |
+|---|---|
+| `<scenario>/<controller>/...` | each run's files (:mod:`hurex_mj.experiments.runs`) |
+| `<scenario>/comparison.png` | the controllers side by side |
+| `saturation_<set>.png` | valve saturation and the PMA pressure range against the supply, every run of the set |
+| `metrics.json` | list of every finished run's record (rewritten after each run) |
+| `failures.json` | runs that raised, with the error and traceback (an empty list when none did) |
+| `REPORT.md` | tables, targets, figures, videos, parameters, scenario files, versions |
+
+Every file is written atomically: an interrupted or failing run never corrupts files
+already written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Sequence, TextIO
+
+from hurex_mj.analysis import report
+from hurex_mj.analysis.metrics import json_safe
+from hurex_mj.analysis.targets import PAPER_CONTROLLERS
+from hurex_mj.core.files import write_json
+from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_job
+from hurex_mj.experiments.sets import select_scenarios
+from hurex_mj.sim.scenario import load_scenario
+
+
+@dataclass
+class PaperResult:
+    """What :func:`run_paper` produced (mutable while the set runs, then returned)."""
+
+    out_dir: Path
+    records: list[dict[str, Any]] = field(default_factory=list)
+    failures: list[dict[str, Any]] = field(default_factory=list)
+    elapsed_s: float = 0.0
+    report: Path | None = None
+    #: scenario name -> "paper" or "extended"
+    sets: dict[str, str] = field(default_factory=dict)
+    video: VideoSettings | None = None
+
+    @property
+    def exit_code(self) -> int:
+        if any(f["physically_impossible"] for f in self.failures):
+            return 3
+        return 1 if self.failures else 0
+
+
+def paper_jobs(scenarios: Sequence[Any], controllers: Sequence[str], out_dir: Path, duration: float | None,
+               figures: bool = True, sets: dict[str, str] | None = None,
+               video: VideoSettings | None = None) -> list[Job]:
+    """One job per scenario (a loaded Scenario) x controller."""
+    sets = sets or {}
+    return [Job(str(s.source), s.name, c, str(out_dir), duration, figures, sets.get(s.name, s.set_name), video)
+            for s in scenarios for c in controllers]
+
+
+def earlier_records(path: Path, rerun: set[tuple[str, str]]) -> list[dict[str, Any]]:
+    """Records of an earlier metrics.json in the same folder that this run does not redo,
+    so running a subset into a folder keeps the other results (their run folders stay too).
+    An unreadable file is left out of the merge (and overwritten), not an error."""
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    if not isinstance(previous, list):
+        return []
+    return [r for r in previous if isinstance(r, dict)
+            and (r.get("scenario"), r.get("controller")) not in rerun]
+
+
+def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: int = 1,
+              scenarios: Sequence[str] | None = None, controllers: Sequence[str] = PAPER_CONTROLLERS,
+              figures: bool = True, command: str = "", stream: TextIO | None = sys.stderr,
+              sets: str | None = None, video: VideoSettings | None = None) -> PaperResult:
+    """Run the paper set and the extended set (`sets`: "paper", "extended" or "all", the
+    default; or `scenarios`, see :func:`select_scenarios`) with `controllers`; write every
+    run, metrics.json and REPORT.md.
+
+    Every scenario file is loaded (validated) before anything runs, so a bad file fails
+    at once; so do bad `video` settings (ValueError) and, with `video`, a machine where no
+    OpenGL context can be made (:class:`VideoUnavailable`). Worker processes inherit
+    ``MUJOCO_GL``: the ``hurex-mj`` command sets it to "egl" when unset; library users set
+    it before importing MuJoCo (MuJoCo reads it when first imported). Progress goes to `stream`, one line per
+    finished run with its wall time.
+    """
+    out_dir = Path(out_dir)
+    names = select_scenarios(sets, scenarios)
+    loaded = [load_scenario(name) for name in names]
+    set_names = {s.name: s.set_name for s in loaded}
+    loaded = ([s for s in loaded if set_names[s.name] == "paper"]
+              + [s for s in loaded if set_names[s.name] != "paper"])  # the paper set first
+    if video is not None:
+        check_video(video)
+    jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video)
+    earlier = earlier_records(out_dir / "metrics.json", {(s.name, c) for s in loaded for c in controllers})
+    result = PaperResult(out_dir, sets=set_names, video=video)
+    started = time.time()
+    tic = time.perf_counter()
+    counts = ", ".join(f"{sum(1 for v in set_names.values() if v == k)} {k}" for k in ("paper", "extended")
+                       if k in set_names.values())
+    _say(stream, f"hurex-mj paper: {len(jobs)} runs ({len(loaded)} scenarios: {counts}; x {len(controllers)} "
+                 f"controllers), {workers} worker(s){', with video' if video else ''}, output in {out_dir}")
+    for k, outcome in enumerate(_outcomes(jobs, workers), start=1):
+        _collect(result, outcome, [s.name for s in loaded], controllers)
+        _say(stream, f"[{k}/{len(jobs)}] {_summary(outcome)} (total {time.perf_counter() - tic:.1f} s)")
+        write_json(out_dir / "metrics.json", earlier + [json_safe(r) for r in result.records])
+        write_json(out_dir / "failures.json", result.failures)
+    if figures:
+        report.write_comparisons(out_dir, loaded, controllers, result.records)
+        report.write_saturation_figures(out_dir, loaded, controllers, result.records, set_names)
+    result.elapsed_s = time.perf_counter() - tic
+    result.report = report.write_report(out_dir, loaded, controllers, result, duration=duration,
+                                        command=command, started=started)
+    _say(stream, f"done in {result.elapsed_s:.1f} s: {len(result.records)} runs ok, {len(result.failures)} failed; "
+                 f"report {result.report}")
+    return result
+
+
+def _outcomes(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:
+    if workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield run_job(job)
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(processes=min(workers, len(jobs))) as pool:
+        yield from pool.imap_unordered(run_job, jobs)
+
+
+def _collect(result: PaperResult, outcome: dict[str, Any], names: list[str], controllers: Sequence[str]) -> None:
+    if "ok" in outcome:
+        result.records.append(outcome["ok"])
+    else:
+        result.failures.append(outcome["error"])
+    order = {(n, c): (i, j) for i, n in enumerate(names) for j, c in enumerate(controllers)}
+    result.records.sort(key=lambda r: order.get((r["scenario"], r["controller"]), (math.inf, math.inf)))
+
+
+def _summary(outcome: dict[str, Any]) -> str:
+    if "ok" in outcome:
+        r = outcome["ok"]
+        text = (f"{r['scenario']} / {r['controller']}: RMSE {r['rmse_deg']:.4f} deg, max {r['max_abs_error_deg']:.4f} deg, "
+                f"air {r['air_used_g']:.2f} g, saturated {100.0 * r['duty_saturation_fraction']:.0f} %, {r['wall_s']:.1f} s")
+        if "video_frames" in r:
+            text += f", video {r['video_frames']} frames at {r['video_render_fps']:.0f} frames/s"
+        return text
+    e = outcome["error"]
+    return f"{e['scenario']} / {e['controller']}: FAILED ({e['type']}): {e['message']}"
+
+
+def _say(stream: TextIO | None, line: str) -> None:
+    if stream is not None:
+        print(line, file=stream, flush=True)
+
+
+
+
+__all__ = ["PaperResult", "paper_jobs", "earlier_records", "run_paper"]

@@ -1,0 +1,27 @@
+"""What the plant needs from the prescribed hip angle: ``state(t)``, and the default hip held still."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+
+class Trajectory(Protocol):
+    """A time trajectory evaluated inside MuJoCo's step (plain floats)."""
+
+    def state(self, t: float) -> tuple[float, float, float]:
+        """(angle rad, velocity rad/s, acceleration rad/s^2) at time t s."""
+        ...
+
+
+@dataclass(frozen=True)
+class Constant:
+    """A constant angle, rad (the twin's hip when none is prescribed: held at 0 rad)."""
+
+    angle: float = 0.0
+
+    def state(self, t: float) -> tuple[float, float, float]:
+        return self.angle, 0.0, 0.0
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float]:
+        return self.angle, 0.0, 0.0, 0.0

@@ -1,0 +1,86 @@
+"""Build a scenario into the objects of one run (twin, controller, reference), and run it.
+
+:func:`build` makes fresh objects for one scenario x controller; :func:`run_scenario`
+runs them with :func:`hurex_mj.sim.runner.run`. The run's initial mean cable tension is
+the scenario's to choose: ``[run] initial_mean_force_n``, else the controller's
+``cocontraction_force`` option as the scenario sets it, else the default co-contraction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
+from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
+from hurex_mj.plant.valves import ProportionalValves
+from hurex_mj.sim import schema
+from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim import runner
+from hurex_mj.sim.scenario import Scenario, check_buildable, make_controller, make_reference
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything one run needs: the objects are fresh and owned by this run."""
+
+    scenario: Scenario
+    controller_name: str
+    twin: KneeTwin
+    controller: Any
+    reference: Any
+    duration: float
+    initial_mean_force: float
+
+
+def run_duration(scenario: Scenario, reference: Any = None, override: float | None = None) -> float:
+    """Run length, s: `override`, else [run] duration_s, else the reference's hint, else 60 s."""
+    if override is not None:
+        return float(schema.DURATION.check("duration", override))
+    if scenario.run.duration_s is not None:
+        return float(scenario.run.duration_s)
+    hint = getattr(reference, "duration", None)
+    if isinstance(hint, (int, float)) and math.isfinite(hint) and hint > 0:
+        return float(hint)
+    return schema.DEFAULT_DURATION_S
+
+
+def initial_mean_force(scenario: Scenario, controller_name: str) -> float:
+    """Mean cable tension of the run's initial rest state, N (see the module docstring)."""
+    if scenario.run.initial_mean_force_n is not None:
+        return float(scenario.run.initial_mean_force_n)
+    options = scenario.options_for(controller_name)
+    if "cocontraction_force" in options:
+        return float(options["cocontraction_force"])
+    return DEFAULT_MEAN_FORCE_N
+
+
+def build(scenario: Scenario, controller_name: str, *, duration: float | None = None) -> Setup:
+    """A fresh twin (the plant, sensors, valves, loads, hip of the reference), controller and reference."""
+    reference = make_reference(scenario)
+    controller = make_controller(scenario, controller_name)
+    valves = ProportionalValves(scenario.plant.valve_area_max, scenario.valve_area_scale, scenario.valve_leak_area)
+    twin = KneeTwin(scenario.plant, hip=getattr(reference, "hip", None), valves=valves, sensors=scenario.sensors,
+                    knee_loads=scenario.disturbances, seed=scenario.run.seed)
+    return Setup(scenario, controller_name, twin, controller, reference,
+                 run_duration(scenario, reference, duration), initial_mean_force(scenario, controller_name))
+
+
+def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | None = None,
+                 progress: Callable[[float], None] | None = None) -> RunLog:
+    """Build and run one scenario with one controller; returns the RunLog.
+
+    A PhysicallyImpossibleState is re-raised with the scenario, the controller and the
+    simulated time as attributes and in its message.
+    """
+    setup = build(scenario, controller_name, duration=duration)
+    try:
+        return runner.run(setup.twin, setup.controller, setup.reference, setup.duration,
+                   initial_mean_force=setup.initial_mean_force, progress=progress)
+    except PhysicallyImpossibleState as exc:
+        raise exc.during(scenario.name, controller_name, setup.twin.time) from exc
+
+
+__all__ = ["Setup", "build", "run_scenario", "run_duration", "initial_mean_force", "make_reference",
+           "make_controller", "check_buildable"]
