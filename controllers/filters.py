@@ -7,7 +7,7 @@
 | :class:`TrackingFilter` | angle z_k (+ optional known acceleration) | angle and velocity estimates | the knee estimator of the controllers |
 
 All are exact discretisations of their continuous prototypes at the sample time T, so
-their step responses have closed forms (tested in ``tests/test_controllers.py``).
+their step responses have closed forms (tested in ``tests/controllers/test_controllers.py``).
 
 Why a tracking filter rather than a differentiated, low-passed angle: a first-order
 low-pass of the angle lags a ramp by its time constant, and a filtered difference

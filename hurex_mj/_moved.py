@@ -1,7 +1,8 @@
 """Old import paths of the flat 0.1 layout, kept as aliases of their new homes for one release.
 
 ``import hurex_mj.params`` (0.1) gives the very module ``hurex_mj.physics.params`` (0.2),
-with a ``DeprecationWarning`` naming the new path; the aliases go in 0.3. The finder is
+with a ``DeprecationWarning`` naming the new path; the aliases go in 0.3, except the two
+public ones of the README (:data:`KEPT`). The finder is
 appended to ``sys.meta_path`` by ``hurex_mj/__init__.py``, so it is asked only after the
 real modules were not found, and only for the names in :data:`MOVED`.
 """
@@ -46,11 +47,17 @@ MOVED: dict[str, str] = {
 }
 
 
+#: Old paths that stay public (the README's API: ``import hurex_mj.pma``, ``hurex_mj.env.load``):
+#: aliases without a warning.
+KEPT = frozenset({"hurex_mj.pma", "hurex_mj.env"})
+
+
 class _AliasLoader(importlib.abc.Loader):
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
         target = MOVED[spec.name]
-        warnings.warn(f"{spec.name} moved to {target}; the old path goes in hurex-mj 0.3",
-                      DeprecationWarning, stacklevel=2)
+        if spec.name not in KEPT:
+            warnings.warn(f"{spec.name} moved to {target}; the old path goes in hurex-mj 0.3",
+                          DeprecationWarning, stacklevel=2)
         return importlib.import_module(target)
 
     def exec_module(self, module: ModuleType) -> None:

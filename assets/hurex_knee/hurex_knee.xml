@@ -4,7 +4,7 @@
   DMSP-40-300N pneumatic muscles (PMAs) mounted on the thigh.
 
   Units: SI and radians throughout. Values written here are the nominal ones; the
-  Python model builder (hurex_mj/model.py) overwrites the parametrised ones (masses,
+  Python model builder (hurex_mj/plant/model.py) overwrites the parametrised ones (masses,
   lengths, friction, limits, pulley radius, timestep) from hurex_mj.params.TwinParams.
   Sources and derivations: README.md beside this file.
 
@@ -29,7 +29,7 @@
       <default class="pma">
         <!-- One Festo DMSP-40-300N: state act = (air from supply kg, air to exhaust kg,
              absolute pressure Pa); the last element makes the force. The pneumatic
-             callbacks (hurex_mj/callbacks.py) give act_dot (eq 7-8), gain and bias (eq 10).
+             callbacks (hurex_mj/plant/callbacks.py) give act_dot (eq 7-8), gain and bias (eq 10).
              A cable only pulls: forcerange keeps the tendon force <= 0. -->
         <general dyntype="user" gaintype="user" biastype="user" actdim="3"
                  ctrlrange="-1 1" forcerange="-100000 0" actearly="false"/>

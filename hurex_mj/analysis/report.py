@@ -23,8 +23,8 @@ from hurex_mj.analysis.plots import plot_comparison, plot_saturation
 from hurex_mj.analysis.records import controller_label as label
 from hurex_mj.analysis.records import index_runs
 from hurex_mj.analysis.report_tables import (EFFORT_COLUMNS, EXTENDED_COLUMNS, EXTENDED_EFFORT_COLUMNS,
-                                             LIMIT_COLUMNS, SATURATION_STATEMENT, TRACKING_COLUMNS, format_value,
-                                             video_link, saturation_statement, side_by_side, spasticity_line,
+                                             LIMIT_COLUMNS, SATURATION_STATEMENT, TRACKING_COLUMNS, video_link,
+                                             saturation_statement, side_by_side, spasticity_line,
                                              targets_table, videos_table)
 from hurex_mj.analysis.targets import evaluate_targets
 from hurex_mj.core.files import write_text
@@ -155,7 +155,7 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         f"Command: `{command or 'hurex-mj paper'}`  \nStarted: {when}  \nWall time: {result.elapsed_s:.1f} s for "
         f"{len(result.records)} runs ({len(result.failures)} failed): {len(paper)} paper-set and {len(extended)} "
         f"extended-set scenarios x {len(controllers)} controllers.  \n{horizon}{video_line}",
-        "Metrics (see `hurex_mj/metrics.py`): tracking error is the twin's **true** knee angle minus the reference "
+        "Metrics (see `hurex_mj/analysis/metrics.py`): tracking error is the twin's **true** knee angle minus the reference "
         "(never the noisy measurement), over the **whole run**: every run starts at rest at the reference's "
         "initial angle, and the start-up transient (the sine starts moving at 0.055 rad/s) is included, not "
         "discarded; *RMSE 2nd half* is the same error over the second half of the run, after it. Air is what the supply delivered (net of back-flow), in grams and normal litres "

@@ -6,9 +6,10 @@ import argparse
 
 from hurex_mj.cli.common import EXIT_OK, Command, field_type
 from hurex_mj.core.fields import Field
+from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.sim.bench import controller_ticks_us, format_table, measure
 
-SECONDS = Field("s", 0.0, 3600.0, "simulated seconds per case", low_open=True)
+SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds per case", low_open=True)
 REPEATS = Field("", 1, 100, "repeats per case, the best kept", integer=True)
 
 

@@ -17,7 +17,7 @@ positive) and **knee flexion** (0 = straight, positive bent). With the twin's ax
 (-sin alpha, 0, -cos alpha): positive theta_h moves the knee to -x, behind the hip, which
 is extension). Both maps are linear with no offset, so they also convert the
 coefficients of a Fourier series (see :mod:`hurex_mj.tasks.gait`). The geometric meaning is
-checked against the MuJoCo model in ``tests/test_conventions.py``.
+checked against the MuJoCo model in ``tests/core/test_conventions.py``.
 
 All functions accept floats or numpy arrays; ``degrees=True`` (the default) takes
 anatomical angles in degrees (as gait data are published) and returns twin angles in

@@ -40,13 +40,6 @@ class FieldError(ValueError):
         self.value = value
         self.allowed = allowed
 
-    def renamed(self, field: str) -> "FieldError":
-        """The same error under another name (e.g. prefixed with its table)."""
-        message = str(self)
-        if message.startswith(self.field):
-            message = field + message[len(self.field):]
-        return FieldError(field, self.value, self.allowed, message)
-
 
 def range_text(low: float, high: float, unit: str = "", *, low_open: bool = False,
                high_open: bool = False) -> str:

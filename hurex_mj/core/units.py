@@ -68,5 +68,8 @@ def rad(angle_deg: ArrayLike) -> np.ndarray | float:
     return np.radians(angle_deg)
 
 
+#: The longest run the twin is set up for, s (an hour: a long training session).
+LONGEST_RUN_S = 3600.0
+
 #: Eq 14's "+45" is 45 degrees of pulley rotation: pi/4 rad.
 EQ14_OFFSET_RAD = math.pi / 4.0

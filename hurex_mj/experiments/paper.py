@@ -94,6 +94,9 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     out_dir = Path(out_dir)
     names = select_scenarios(sets, scenarios)
     loaded = [load_scenario(name) for name in names]
+    for scenario in loaded:
+        for note in scenario.deprecations:
+            _say(stream, f"warning: {scenario.source}: {note}")
     set_names = {s.name: s.set_name for s in loaded}
     loaded = ([s for s in loaded if set_names[s.name] == "paper"]
               + [s for s in loaded if set_names[s.name] != "paper"])  # the paper set first

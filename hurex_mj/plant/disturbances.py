@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, require
+from hurex_mj.core.units import LONGEST_RUN_S
 
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
@@ -29,8 +30,8 @@ PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
 #: Torque of a disturbance, N m: well beyond what the device delivers (about 20 N m with
 #: both cables at their limits), so a study of larger loads is a conscious change here.
 _TORQUE = Field("N m", -50.0, 50.0, "chosen: twice the device's torque")
-#: Start time within the longest run ([run] duration_s up to 3600 s).
-_START = Field("s", 0.0, 3600.0, "within the longest run")
+#: Start time within the longest run.
+_START = Field("s", 0.0, LONGEST_RUN_S, "within the longest run")
 
 
 @dataclass(frozen=True)

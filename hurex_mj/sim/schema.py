@@ -53,7 +53,7 @@ ROLES = ("nominal", "noise", "robustness", "disturbance")
 #: [plant] / [nominal] factor of the nominal value.
 SCALE = Field("x nominal", 0.0, 10.0, "chosen: up to ten times the nominal value", low_open=True)
 #: [run] duration_s: at least one 10 ms controller tick, an hour at most.
-DURATION = Field("s", 0.01, 3600.0, "at least one 10 ms controller tick; an hour at most")
+DURATION = Field("s", 0.01, units.LONGEST_RUN_S, "at least one 10 ms controller tick; at most the longest run")
 SEED = Field("", 0, 2 ** 32 - 1, "numpy.random.Generator seeds", integer=True)
 DEFAULT_DURATION_S = 60.0
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, fields
 
 from hurex_mj.core import conventions
 from hurex_mj.core.fields import Field, FieldError, check_declared, declare, declared
+from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.tasks import gait
 from hurex_mj.tasks.trajectories import Chirp, Constant, Fourier, Sine, SmoothStep
@@ -43,7 +44,8 @@ KNEE_LIMIT = TwinParams().knee_limit
 _ANGLE = Field("deg", -80.0, 80.0, "within the knee's +-86 deg joint limit")
 _AMPLITUDE = Field("deg", 0.0, 80.0, "within the knee's +-86 deg joint limit")
 _HIP = Field("deg", -60.0, 120.0, "anatomical hip flexion range")
-_LENGTH = Field("s", 0.0, 3600.0, "up to the longest run", low_open=True)
+_LENGTH = Field("s", 0.0, LONGEST_RUN_S, "up to the longest run", low_open=True)
+_TIME = Field("s", 0.0, LONGEST_RUN_S, "within the longest run")
 _CYCLES = Field("cycles", 0.0, 1000.0, "", low_open=True)
 
 
@@ -143,8 +145,8 @@ class StepReference(_Reference):
 
     amplitude_deg: float = declare(10.0, Field("deg", -80.0, 80.0, "within the knee's joint limit"), "step height")
     rise_time_s: float = declare(0.5, Field("s", 0.0, 60.0, low_open=True), "rise time of the C3 step")
-    start_s: float = declare(1.0, Field("s", 0.0, 3600.0), "when the step starts")
-    hold_s: float = declare(3.5, Field("s", 0.0, 3600.0), "how long the end angle is held")
+    start_s: float = declare(1.0, _TIME, "when the step starts")
+    hold_s: float = declare(3.5, _TIME, "how long the end angle is held")
     initial_deg: float = declare(0.0, _ANGLE, "angle before the step, relative to hanging")
     hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
     knee: SmoothStep = field(init=False, repr=False)

@@ -14,7 +14,7 @@ from hurex_mj.tasks import gait
 #: The measured data the shipped table was derived from: the workplace's shared/ folder
 #: beside the checkout (or HUREX_GAIT_DATA). Optional: the project never reads it at run time.
 RAW = Path(os.environ.get("HUREX_GAIT_DATA",
-                          Path(__file__).resolve().parents[2] / "shared" / "data" / "gait_olshen1989.csv"))
+                          Path(__file__).resolve().parents[3] / "shared" / "data" / "gait_olshen1989.csv"))
 
 #: Means over all 39 columns published with the raw data (data README), degrees, and the
 #: values of the duplicate boy26 at those phase points, copied by hand from the raw file.

@@ -53,7 +53,7 @@ def test_installed_package_carries_its_data() -> None:
 def test_editable_install_maps_the_checkout_folders(tmp_path) -> None:
     """An editable install (pip install -e .) finds controllers, assets and scenarios in the
     checkout's top-level folders, through the same package-dir mapping as a wheel."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     if not (root / "pyproject.toml").is_file():
         pytest.skip("not run from a source checkout")
     venv = tmp_path / "venv"
@@ -84,7 +84,7 @@ def test_editable_install_maps_the_checkout_folders(tmp_path) -> None:
 def test_every_package_folder_is_installed() -> None:
     """pyproject.toml lists every folder of hurex_mj/ that holds an __init__.py (else a wheel
     would silently lack it)."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     if not (root / "pyproject.toml").is_file():
         pytest.skip("not run from a source checkout")
     import tomllib
@@ -101,3 +101,36 @@ def test_import_is_side_effect_free() -> None:
     env = {k: v for k, v in os.environ.items()}
     out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True, env=env)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_old_module_paths_are_the_new_modules() -> None:
+    """Every 0.1 path of the flat layout still imports, as the very module that moved."""
+    import importlib
+    import warnings
+
+    from hurex_mj._moved import MOVED
+
+    for old, new in MOVED.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            assert importlib.import_module(old) is importlib.import_module(new), old
+
+
+def test_an_old_module_path_warns_with_its_new_home() -> None:
+    code = ("import warnings; warnings.simplefilter('error', DeprecationWarning)\n"
+            "try:\n    import hurex_mj.twin\nexcept DeprecationWarning as w:\n    print(w)\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
+    assert "hurex_mj.twin moved to hurex_mj.plant.twin" in out.stdout
+    code = "from hurex_mj.twin import KneeTwin; from hurex_mj import pma, env; print(KneeTwin.__module__)"
+    out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], cwd="/", capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "hurex_mj.plant.twin"
+
+
+def test_the_public_module_paths_do_not_warn() -> None:
+    code = ("import warnings; warnings.simplefilter('error')\n"
+            "import hurex_mj.pma, hurex_mj.env\n"
+            "from hurex_mj import pma\n"
+            "print(hurex_mj.pma.__name__, hurex_mj.env.__name__)")
+    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["hurex_mj.physics.pma", "hurex_mj.sim.env"]

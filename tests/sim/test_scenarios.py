@@ -25,7 +25,7 @@ description = "test"
 [reference]
 kind = "sine"
 amplitude_deg = 10.0
-period = 20.0
+period_s = 20.0
 cycles = 3.0
 """
 
@@ -48,17 +48,6 @@ def test_every_shipped_scenario_loads_with_a_description_and_both_controllers(na
     assert scenario.name == name
     assert scenario.description
     assert set(scenario.run.controllers) == {"pid", "ff_pid"}
-
-
-@pytest.mark.parametrize("name", SHIPPED)
-@pytest.mark.parametrize("controller", ["pid", "ff_pid"])
-def test_every_shipped_scenario_runs_on_a_short_horizon(name, controller):
-    log = run_scenario(load_scenario(name), controller, duration=SHORT)
-    ticks = int(round(SHORT / 0.01))
-    assert log.time.shape == (ticks + 1,)
-    assert log.time[-1] == pytest.approx(SHORT)
-    assert np.all(np.isfinite(log.knee)) and np.all(np.isfinite(log.pressures_bar))
-    assert log.knee[0] == pytest.approx(log.reference[0])  # starts at rest on the reference
 
 
 def test_scenarios_by_path_and_by_name_are_the_same():
@@ -220,36 +209,58 @@ def test_scenario_error_is_a_value_error():
     assert issubclass(ScenarioError, ValueError)
 
 
-# ---- disturbances ----
-@pytest.mark.parametrize("shape, middle", [("half_sine", 1.0), ("rectangle", 1.0), ("triangle", 1.0),
-                                           ("raised_cosine", 1.0)])
-def test_pulse_shapes_peak_in_the_middle_and_vanish_outside(shape, middle):
-    pulse = dist.TorquePulse(start=2.0, duration=0.4, peak=-8.0, shape=shape)
-    assert pulse.torque(2.2, 0.0, 0.0) == pytest.approx(-8.0 * middle)
-    assert pulse.torque(1.99, 0.0, 0.0) == 0.0 and pulse.torque(2.41, 0.0, 0.0) == 0.0
-    assert isinstance(pulse.torque(2.1, 0.0, 0.0), float)
+# ---- 0.1 key names: accepted for one release, reported, same result ----
+OLD_KEYS = """description = "0.1 names"
+[reference]
+kind = "step"
+amplitude_deg = 5.0
+rise_time = 0.4
+start_time = 0.5
+hold = 1.0
+[plant]
+shank_mass = 5.0
+knee_limit = 1.2
+"""
+NEW_KEYS = """description = "0.2 names"
+[reference]
+kind = "step"
+amplitude_deg = 5.0
+rise_time_s = 0.4
+start_s = 0.5
+hold_s = 1.0
+[plant]
+shank_mass_kg = 5.0
+knee_limit_deg = 68.75493541569878
+"""
 
 
-def test_half_sine_pulse_impulse():
-    pulse = dist.TorquePulse(start=0.0, duration=0.3, peak=8.0)
-    t = np.linspace(0.0, 0.3, 30001)
-    impulse = np.trapezoid([pulse.torque(x, 0.0, 0.0) for x in t], t)
-    assert impulse == pytest.approx(2.0 / math.pi * 8.0 * 0.3, rel=1e-6)
+def test_deprecated_keys_load_to_the_same_scenario_and_are_reported(tmp_path):
+    old = load_scenario(write(tmp_path, OLD_KEYS, "old.toml"))
+    new = load_scenario(write(tmp_path, NEW_KEYS, "new.toml"))
+    assert old.reference_options == new.reference_options
+    assert old.plant.shank_mass == new.plant.shank_mass == 5.0
+    assert old.plant.knee_limit == pytest.approx(new.plant.knee_limit, rel=1e-15)  # 1.2 rad given in degrees
+    assert new.deprecations == ()
+    joined = " ".join(old.deprecations)
+    for old_name, new_name in (("rise_time", "rise_time_s"), ("start_time", "start_s"), ("hold", "hold_s"),
+                               ("plant.shank_mass", "plant.shank_mass_kg"), ("plant.knee_limit", "knee_limit_deg")):
+        assert old_name in joined and new_name in joined, (old_name, joined)
 
 
-def test_other_loads():
-    assert dist.ConstantTorque(2.0, start=1.0, stop=2.0).torque(1.5, 0.0, 0.0) == 2.0
-    assert dist.ConstantTorque(2.0, start=1.0, stop=2.0).torque(2.5, 0.0, 0.0) == 0.0
-    assert dist.SineTorque(3.0, period=4.0).torque(1.0, 0.0, 0.0) == pytest.approx(3.0)
-    catch = dist.Spasticity(gain=2.0, threshold=1.0)
-    assert catch.torque(0.0, 0.0, 0.5) == 0.0
-    assert catch.torque(0.0, 0.0, 3.0) == pytest.approx(-4.0)
-    assert catch.torque(0.0, 0.0, -3.0) == pytest.approx(4.0)
+def test_a_deprecated_key_beside_its_new_name_is_rejected(tmp_path):
+    text = NEW_KEYS.replace("shank_mass_kg = 5.0", "shank_mass_kg = 5.0\nshank_mass = 5.0")
+    with pytest.raises(ScenarioError, match="shank_mass.*not both"):
+        load_scenario(write(tmp_path, text, "both.toml"))
 
 
-@pytest.mark.parametrize("kwargs", [dict(start=-1.0, duration=0.3, peak=1.0), dict(start=0.0, duration=0.0, peak=1.0),
-                                    dict(start=0.0, duration=0.3, peak=math.nan),
-                                    dict(start=0.0, duration=0.3, peak=1.0, shape="square")])
-def test_bad_pulses_are_rejected(kwargs):
-    with pytest.raises(ValueError):
-        dist.TorquePulse(**kwargs)
+def test_scenario_errors_carry_the_file_and_the_key(tmp_path):
+    path = write(tmp_path, NEW_KEYS.replace("shank_mass_kg = 5.0", "shank_mass_kg = 500.0"), "bad.toml")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.source == path and info.value.key == "plant.shank_mass_kg"
+
+
+def test_a_scenario_name_must_be_a_plain_folder_name(tmp_path):
+    for name in ("../x", "/abs", "a/b", "", ".hidden"):
+        with pytest.raises(ScenarioError, match="name"):
+            load_scenario(write(tmp_path, f'name = "{name}"\n' + NEW_KEYS, "named.toml"))
