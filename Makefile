@@ -10,7 +10,7 @@ DEPS_STAMP := $(VENV)/.deps-stamp
 OUT ?= out/paper
 export MUJOCO_GL ?= egl
 
-.PHONY: paper paper-video test test-fast bench video-demo install clean
+.PHONY: paper paper-video test test-fast bench video-demo docs install clean
 
 $(DEPS_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -38,6 +38,12 @@ test: install
 
 test-fast: install
 	$(BIN)/pytest -m "not slow"
+
+# The generated tables of the READMEs, from the declarations (tests fail when they are stale).
+docs: install
+	$(BIN)/hurex-mj schema --update scenarios/README.md
+	$(BIN)/hurex-mj params --update README.md
+	$(MAKE) install
 
 bench: install
 	$(BIN)/hurex-mj bench

@@ -19,7 +19,7 @@ from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.controllers.feedforward import FeedforwardPID, FeedforwardSettings
 from hurex_mj.controllers.gains import DEFAULTS, FeedbackGains
 from hurex_mj.controllers.impedance_pid import ImpedancePID
-from hurex_mj.core.fields import Spec
+from hurex_mj.core.fields import InputError, Spec
 from hurex_mj.physics.params import TwinParams
 
 CONTROLLERS = {"pid": ImpedancePID, "ff_pid": FeedforwardPID}
@@ -39,7 +39,7 @@ def _lookup(name: str):
     try:
         return CONTROLLERS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
+        raise InputError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
 
 
 def make_controller(name: str, nominal: TwinParams | None = None, **options) -> Controller:
@@ -52,7 +52,7 @@ def make_controller(name: str, nominal: TwinParams | None = None, **options) -> 
     valid = controller_options(name)
     unknown = sorted(set(options) - set(valid))
     if unknown:
-        raise ValueError(f"unknown option(s) {', '.join(unknown)} for controller {name!r}; "
+        raise InputError(f"unknown option(s) {', '.join(unknown)} for controller {name!r}; "
                          f"valid options: {', '.join(valid)}")
     return cls(nominal, **options)
 

@@ -41,9 +41,8 @@ deg without the lead.
 
 from __future__ import annotations
 
-import math
-
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from hurex_mj.controllers.base import ReferenceSample

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, declared, defaults
+from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 
 _TUNED = "tuned on the twin (controllers/impedance_pid.py)"
 _POSITIVE = dict(low=0.0, high=math.inf, low_open=True)

@@ -61,6 +61,7 @@ from hurex_mj.controllers.pid import PID
 from hurex_mj.core.fields import Spec, declared
 from hurex_mj.physics.params import TwinParams
 
+
 def split_torque(tau: float, radius: float, mean_force: float, min_force: float) -> tuple[float, float]:
     """Cable forces (flexor, extensor), N, giving torque `tau` N m over the pulley `radius` m.
 

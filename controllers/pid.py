@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 from hurex_mj.controllers.gains import ANTI_WINDUP
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import InputError, check_number
 
 
 class PID:
@@ -39,9 +39,9 @@ class PID:
         check_number("sample_time", sample_time, 0.0, unit="s", low_open=True)
         low, high = output_limits
         if not low < high:
-            raise ValueError(f"output_limits = {output_limits!r} must be (low, high) with low < high")
+            raise InputError(f"output_limits = {output_limits!r} must be (low, high) with low < high")
         if anti_windup not in ANTI_WINDUP:
-            raise ValueError(f"anti_windup = {anti_windup!r}; valid: {', '.join(ANTI_WINDUP)}")
+            raise InputError(f"anti_windup = {anti_windup!r}; valid: {', '.join(ANTI_WINDUP)}")
         self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
         self.sample_time = float(sample_time)
         self.output_limits = (float(low), float(high))
@@ -50,7 +50,7 @@ class PID:
         if derivative_filter_time is None:
             derivative_filter_time = 2.0 * t
         if not derivative_filter_time >= 0.0:
-            raise ValueError(f"derivative_filter_time = {derivative_filter_time!r} s is outside [0, inf) s")
+            raise InputError(f"derivative_filter_time = {derivative_filter_time!r} s is outside [0, inf) s")
         self.derivative_filter_time = float(derivative_filter_time)
         tf = self.derivative_filter_time
         self._ad = tf / (tf + t)

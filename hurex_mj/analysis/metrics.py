@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from hurex_mj.sim.runlog import RunLog
 from hurex_mj.core.units import kg_to_normal_litres
+from hurex_mj.sim.runlog import RunLog
 
 #: Duties with |u| at or below this are "closed" and neither start nor end a reversal
 #: (0.5 % PWM: well below the ~2 % median duty of a nominal sine, above numerical chatter).

@@ -24,9 +24,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from hurex_mj.core.files import atomic_write
 from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, SATURATION_DUTY, duty_saturation_fraction
 from hurex_mj.analysis.records import controller_label, index_runs
+from hurex_mj.core.files import atomic_write
 from hurex_mj.sim.runlog import RunLog
 
 DPI = 100

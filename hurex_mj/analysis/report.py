@@ -10,10 +10,10 @@ are relative to the report, so the output folder can be moved or published as is
 from __future__ import annotations
 
 import datetime as dt
-from importlib import metadata
 import platform
 import shlex
 import subprocess
+from importlib import metadata
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -22,10 +22,20 @@ from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, REVERSAL_DEADBA
 from hurex_mj.analysis.plots import plot_comparison, plot_saturation
 from hurex_mj.analysis.records import controller_label as label
 from hurex_mj.analysis.records import index_runs
-from hurex_mj.analysis.report_tables import (EFFORT_COLUMNS, EXTENDED_COLUMNS, EXTENDED_EFFORT_COLUMNS,
-                                             LIMIT_COLUMNS, SATURATION_STATEMENT, TRACKING_COLUMNS, video_link,
-                                             saturation_statement, side_by_side, spasticity_line,
-                                             targets_table, videos_table)
+from hurex_mj.analysis.report_tables import (
+    EFFORT_COLUMNS,
+    EXTENDED_COLUMNS,
+    EXTENDED_EFFORT_COLUMNS,
+    LIMIT_COLUMNS,
+    SATURATION_STATEMENT,
+    TRACKING_COLUMNS,
+    saturation_statement,
+    side_by_side,
+    spasticity_line,
+    targets_table,
+    video_link,
+    videos_table,
+)
 from hurex_mj.analysis.targets import evaluate_targets
 from hurex_mj.core.files import write_text
 from hurex_mj.physics.params import parameter_table

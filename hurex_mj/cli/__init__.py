@@ -6,7 +6,7 @@ import os
 import sys
 from typing import Sequence
 
-from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_OK
+from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_INTERRUPTED, EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -19,4 +19,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run_command(sys.argv[1:] if argv is None else argv)
 
 
-__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE"]
+__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED"]

@@ -9,10 +9,12 @@
 | `bench` | :mod:`hurex_mj.cli.bench` |
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
 
-Exit status: 0 success; 2 bad input (scenario file, option value), with a one-line
-message naming the file, the key and the allowed range; 3 a physically impossible state
-(the message names the scenario, the controller and the time); 1 other failures (e.g.
-`paper --video` where no OpenGL context can be made, reported before any run). A new
+Exit status: 0 success; 2 bad input (scenario file, option value: any
+:class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
+key and the allowed range; 3 a physically impossible state (the message names the
+scenario, the controller and the time); 1 other failures (e.g. `paper --video` where no
+OpenGL context can be made, reported before any run) and internal errors (a bug: the
+traceback is printed); 130 interrupted (Ctrl-C). A new
 subcommand is a module with a ``Command`` registered in :data:`COMMANDS`.
 """
 
@@ -21,11 +23,21 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import traceback
 from typing import Sequence
 
 from hurex_mj.cli import bench, demo, info, paper, run, video
-from hurex_mj.cli.common import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, PROG, Command, CommandFailed,
-                                 one_line)
+from hurex_mj.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_IMPOSSIBLE,
+    EXIT_INTERRUPTED,
+    PROG,
+    Command,
+    CommandFailed,
+    one_line,
+)
+from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 COMMANDS: dict[str, Command] = {
@@ -59,11 +71,19 @@ def run_command(argv: Sequence[str]) -> int:
     except PhysicallyImpossibleState as exc:
         print(f"{PROG}: physically impossible state: {exc}", file=sys.stderr)
         return EXIT_IMPOSSIBLE
-    except (ValueError, FileNotFoundError) as exc:
+    except (InputError, FileNotFoundError) as exc:  # the user's input: one line
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except CommandFailed as exc:
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; the results written before are kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # a defect of hurex-mj, not of the input: say so, with the traceback
+        traceback.print_exc(file=sys.stderr)
+        print(f"{PROG}: internal error ({type(exc).__name__}: {one_line(exc)}); this is a bug, please report it "
+              "with the traceback above", file=sys.stderr)
         return EXIT_FAILED
     if args.command in ("run", "paper"):
         print(f"{PROG} {args.command}: {time.perf_counter() - tic:.1f} s", file=sys.stderr)

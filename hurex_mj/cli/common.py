@@ -9,6 +9,8 @@ from typing import Any, Callable
 from hurex_mj.core.fields import Field, FieldError, Spec
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_IMPOSSIBLE = 0, 1, 2, 3
+#: 128 + SIGINT, as a shell reports a command stopped by Ctrl-C.
+EXIT_INTERRUPTED = 130
 PROG = "hurex-mj"
 
 
@@ -47,5 +49,5 @@ def field_type(spec: Spec, what: str = "a number") -> Callable[[str], Any]:
     return parse
 
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "PROG", "CommandFailed", "Command",
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED", "PROG", "CommandFailed", "Command",
            "one_line", "field_type"]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from hurex_mj.analysis.report import command_line
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line
-from hurex_mj.core.fields import Field, FieldError
+from hurex_mj.core.fields import Field, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
 from hurex_mj.experiments.sets import SET_CHOICES
@@ -55,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     if not args.video and (args.video_size is not None or args.video_fps is not None):
-        raise ValueError("--video-size and --video-fps need --video")
+        raise InputError("--video-size and --video-fps need --video")
     video = (VideoSettings(size=args.video_size or VIDEO_SIZE, fps=args.video_fps or VIDEO_FPS)
              if args.video else None)
     try:
@@ -68,9 +68,9 @@ def handle(args: argparse.Namespace) -> int:
         raise CommandFailed(f"--video: {one_line(exc)}; {hint}") from None
     except FieldError as exc:
         if video is not None and exc.field in VIDEO_OPTIONS:
-            raise ValueError(f"{VIDEO_OPTIONS[exc.field]}: {one_line(exc)}") from None
+            raise InputError(f"{VIDEO_OPTIONS[exc.field]}: {one_line(exc)}") from None
         if exc.field == "scenario":
-            raise ValueError(f"--scenario / --set: {one_line(exc)}") from None
+            raise InputError(f"--scenario / --set: {one_line(exc)}") from None
         raise
     for failure in result.failures:
         print(f"{PROG}: {failure['scenario']} / {failure['controller']} failed: {failure['type']}: "

@@ -30,7 +30,12 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Union
 
 
-class FieldError(ValueError):
+class InputError(ValueError):
+    """Bad input from a user (a file, a key, an option, an argument): the command line
+    reports it in one line with exit status 2. Any other exception is an internal error."""
+
+
+class FieldError(InputError):
     """A value outside what its declaration allows. ``field`` is the name as the user wrote
     it (e.g. ``plant.shank_mass``), ``value`` the value given, ``allowed`` the allowed set."""
 
@@ -39,6 +44,12 @@ class FieldError(ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
+
+
+def _shown(value: Any) -> str:
+    """repr of a value for a message, shortened when huge (a 400-digit integer stays one line)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:12]}...({len(text)} characters)"
 
 
 def range_text(low: float, high: float, unit: str = "", *, low_open: bool = False,
@@ -78,10 +89,14 @@ class Field:
         shown_unit = f" {self.unit}" if self.unit else ""
         too_low = value <= self.low if self.low_open else value < self.low
         too_high = value >= self.high if self.high_open else value > self.high
-        if not math.isfinite(value) or too_low or too_high:
+        try:
+            number = int(value) if self.integer else float(value)
+        except OverflowError:  # an integer beyond any float
+            number = math.inf
+        if (not isinstance(number, int) and not math.isfinite(number)) or too_low or too_high:
             raise FieldError(name, value, allowed,
-                             f"{name} = {value!r}{shown_unit} is outside the allowed range {allowed}")
-        return int(value) if self.integer else float(value)
+                             f"{name} = {_shown(value)}{shown_unit} is outside the allowed range {allowed}")
+        return number
 
     def scaled(self, factor: float, unit: str) -> "Field":
         """The same range in another unit: every bound times `factor` (e.g. rad -> deg)."""
@@ -284,5 +299,5 @@ def spec_table(rows: Iterable[tuple[str, Spec, Any, str]], name_header: str = "k
     return "\n".join(lines)
 
 
-__all__ = ["Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
+__all__ = ["InputError", "Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
            "range_text", "declare", "declared", "check_declared", "require", "defaults", "spec_table", "unknown_names"]

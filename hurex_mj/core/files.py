@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
+
+from hurex_mj.core.fields import InputError
 
 
 def file_mode() -> int:
@@ -46,3 +49,64 @@ def write_text(path: Path | str, text: str) -> Path:
 def write_json(path: Path | str, value: Any) -> Path:
     """Write `value` as indented JSON (no NaN or infinity) to `path` atomically."""
     return write_text(path, json.dumps(value, indent=2, allow_nan=False) + "\n")
+
+
+# ---- whole results: a folder or a file is the old one or the complete new one ----
+
+PARTIAL = ".partial"
+
+
+def staging_folder(final: Path) -> Path:
+    """An empty folder ``<final>.partial`` beside `final`, for a result being written; a
+    leftover of an interrupted earlier attempt is removed first."""
+    staging = final.with_name(final.name + PARTIAL)
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir(parents=True)
+    return staging
+
+
+def replace_folder(staging: Path, final: Path) -> Path:
+    """Put the complete `staging` folder in `final`'s place; the old `final` is removed only
+    once the new one is in place (two renames: a crash between them leaves the old folder
+    as ``.<final>.old-<pid>``, never a mix)."""
+    old = None
+    if final.exists():
+        old = final.with_name(f".{final.name}.old-{os.getpid()}")
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(final, old)
+    os.replace(staging, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def partial_name(final: Path) -> Path:
+    """Where the partial output of an unfinished `final` file is kept: ``<stem>_partial<ext>``."""
+    return final.with_name(f"{final.stem}_partial{final.suffix}")
+
+
+def writable_folder(path: Path | str, what: str) -> Path:
+    """`path` as an output folder that exists (made if needed) and can be written; an
+    InputError naming `what` otherwise. Checked before any simulation runs."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} = {path} is a file; it must be a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".tmp-probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{what} = {path} cannot be written: {exc.strerror or exc}") from None
+    return path
+
+
+def writable_file(path: Path | str, what: str) -> Path:
+    """`path` as an output file whose folder can be written and that is not a folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} = {path} is a folder; it must be a file name")
+    writable_folder(path.parent if str(path.parent) else Path("."), f"the folder of {what}")
+    return path

@@ -11,10 +11,29 @@ from typing import Any
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS, evaluate_targets
 from hurex_mj.experiments import sets
 from hurex_mj.experiments.paper import PaperResult, earlier_records, paper_jobs, run_paper
-from hurex_mj.experiments.runs import (VIDEO_CAMERA, VIDEO_FPS, VIDEO_SIZE, Job, VideoSettings, VideoUnavailable,
-                                       check_video, execute, record_video, run_folder, run_job, write_run)
-from hurex_mj.experiments.sets import (SET_CHOICES, PaperEntry, extended_set, paper_set, select_scenarios, set_of,
-                                       set_scenarios)
+from hurex_mj.experiments.runs import (
+    VIDEO_CAMERA,
+    VIDEO_FPS,
+    VIDEO_SIZE,
+    Job,
+    VideoSettings,
+    VideoUnavailable,
+    check_video,
+    execute,
+    record_video,
+    run_folder,
+    run_job,
+    write_run,
+)
+from hurex_mj.experiments.sets import (
+    SET_CHOICES,
+    PaperEntry,
+    extended_set,
+    paper_set,
+    select_scenarios,
+    set_of,
+    set_scenarios,
+)
 
 __all__ = ["PAPER_CONTROLLERS", "evaluate_targets", "PaperResult", "earlier_records", "paper_jobs", "run_paper",
            "VIDEO_CAMERA", "VIDEO_FPS", "VIDEO_SIZE", "Job", "VideoSettings", "VideoUnavailable", "check_video",

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -26,8 +27,10 @@ from typing import Any, Iterable, Sequence, TextIO
 
 from hurex_mj.analysis import report
 from hurex_mj.analysis.metrics import json_safe
+from hurex_mj.analysis.records import index_runs
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS
-from hurex_mj.core.files import write_json
+from hurex_mj.core.fields import InputError
+from hurex_mj.core.files import writable_folder, write_json
 from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_job
 from hurex_mj.experiments.sets import select_scenarios
 from hurex_mj.sim.scenario import load_scenario
@@ -62,23 +65,49 @@ def paper_jobs(scenarios: Sequence[Any], controllers: Sequence[str], out_dir: Pa
             for s in scenarios for c in controllers]
 
 
-def earlier_records(path: Path, rerun: set[tuple[str, str]]) -> list[dict[str, Any]]:
-    """Records of an earlier metrics.json in the same folder that this run does not redo,
-    so running a subset into a folder keeps the other results (their run folders stay too).
-    An unreadable file is left out of the merge (and overwritten), not an error."""
+#: The default progress stream of :func:`run_paper`: sys.stderr at the time of the call.
+STDERR = object()
+
+
+def earlier_records(path: Path, stream: TextIO | None = None) -> list[dict[str, Any]]:
+    """The records of an earlier metrics.json in the output folder, kept until their run is
+    redone (so an interrupted or partial re-run loses none). A file that cannot be read as
+    a list of records is moved aside, never deleted, and the move is reported."""
+    if not path.exists():
+        return []
     try:
-        previous = json.loads(path.read_text())
-    except (OSError, ValueError):
+        previous = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(previous, list) or not all(isinstance(r, dict) and "scenario" in r and "controller" in r
+                                                     for r in previous):
+            raise ValueError("not a list of run records")
+    except (OSError, ValueError) as exc:
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        aside = path.with_name(f"{path.stem}.unreadable-{stamp}{path.suffix}")
+        os.replace(path, aside)
+        _say(stream, f"warning: the earlier {path} could not be read ({exc}); it is kept as {aside}")
         return []
-    if not isinstance(previous, list):
-        return []
-    return [r for r in previous if isinstance(r, dict)
-            and (r.get("scenario"), r.get("controller")) not in rerun]
+    return previous
+
+
+def merged_records(earlier: Sequence[dict[str, Any]], new: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """`new` records, after the earlier ones whose run they do not redo."""
+    redone = set(index_runs(new))
+    return [r for r in earlier if (r["scenario"], r["controller"]) not in redone] + list(new)
+
+
+def _reject_name_clashes(scenarios: Sequence[Any]) -> None:
+    """InputError when two scenarios share a name: their runs would share an output folder."""
+    seen: dict[str, Any] = {}
+    for s in scenarios:
+        if s.name in seen:
+            raise InputError(f"scenarios {seen[s.name].source} and {s.source} are both named {s.name!r}: their "
+                             "results would overwrite each other; give one a different `name`")
+        seen[s.name] = s
 
 
 def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: int = 1,
               scenarios: Sequence[str] | None = None, controllers: Sequence[str] = PAPER_CONTROLLERS,
-              figures: bool = True, command: str = "", stream: TextIO | None = sys.stderr,
+              figures: bool = True, command: str = "", stream: TextIO | None | object = STDERR,
               sets: str | None = None, video: VideoSettings | None = None) -> PaperResult:
     """Run the paper set and the extended set (`sets`: "paper", "extended" or "all", the
     default; or `scenarios`, see :func:`select_scenarios`) with `controllers`; write every
@@ -88,12 +117,16 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     at once; so do bad `video` settings (ValueError) and, with `video`, a machine where no
     OpenGL context can be made (:class:`VideoUnavailable`). Worker processes inherit
     ``MUJOCO_GL``: the ``hurex-mj`` command sets it to "egl" when unset; library users set
-    it before importing MuJoCo (MuJoCo reads it when first imported). Progress goes to `stream`, one line per
-    finished run with its wall time.
+    it before importing MuJoCo (MuJoCo reads it when first imported). Progress goes to
+    `stream` (default: standard error; None: nowhere), one line per finished run with its
+    wall time.
     """
     out_dir = Path(out_dir)
+    if stream is STDERR:  # looked up now: sys.stderr may have been replaced since import
+        stream = sys.stderr
     names = select_scenarios(sets, scenarios)
     loaded = [load_scenario(name) for name in names]
+    _reject_name_clashes(loaded)
     for scenario in loaded:
         for note in scenario.deprecations:
             _say(stream, f"warning: {scenario.source}: {note}")
@@ -102,8 +135,9 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
               + [s for s in loaded if set_names[s.name] != "paper"])  # the paper set first
     if video is not None:
         check_video(video)
+    writable_folder(out_dir, "out")  # after every check of the input, before anything runs
     jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video)
-    earlier = earlier_records(out_dir / "metrics.json", {(s.name, c) for s in loaded for c in controllers})
+    earlier = earlier_records(out_dir / "metrics.json", stream)
     result = PaperResult(out_dir, sets=set_names, video=video)
     started = time.time()
     tic = time.perf_counter()
@@ -114,7 +148,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     for k, outcome in enumerate(_outcomes(jobs, workers), start=1):
         _collect(result, outcome, [s.name for s in loaded], controllers)
         _say(stream, f"[{k}/{len(jobs)}] {_summary(outcome)} (total {time.perf_counter() - tic:.1f} s)")
-        write_json(out_dir / "metrics.json", earlier + [json_safe(r) for r in result.records])
+        write_json(out_dir / "metrics.json", merged_records(earlier, [json_safe(r) for r in result.records]))
         write_json(out_dir / "failures.json", result.failures)
     if figures:
         report.write_comparisons(out_dir, loaded, controllers, result.records)
@@ -165,4 +199,4 @@ def _say(stream: TextIO | None, line: str) -> None:
 
 
 
-__all__ = ["PaperResult", "paper_jobs", "earlier_records", "run_paper"]
+__all__ = ["PaperResult", "paper_jobs", "earlier_records", "merged_records", "run_paper"]

@@ -9,14 +9,14 @@
 
 With a video, the run is simulated once, by :func:`hurex_mj.video.record_scenario`, and
 its log gives the metrics and the figures (the frames are the states the metrics see).
-Every file is written atomically (temporary file + rename). A run that hits a physically
-impossible state keeps the video up to that moment as `video_partial.mp4`.
+A run is written into ``<controller>.partial/`` and swapped into place when complete, so
+the run's folder is the old one or the complete new one. A run that hits a physically
+impossible state keeps the video up to that moment as
+``<controller>.partial/video_partial.mp4``.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 import traceback
 from dataclasses import dataclass
@@ -26,7 +26,7 @@ from typing import Any, Callable
 from hurex_mj.analysis import plots
 from hurex_mj.analysis.metrics import compute_metrics, json_safe
 from hurex_mj.analysis.records import controller_label
-from hurex_mj.core.files import atomic_write, file_mode, write_json
+from hurex_mj.core.files import atomic_write, replace_folder, staging_folder, write_json
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.model import compile_model
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -87,40 +87,15 @@ def check_video(settings: VideoSettings) -> None:
 def record_video(scenario: Any, controller: str, folder: Path, settings: VideoSettings, *,
                  duration: float | None = None, progress: Callable[[float], None] | None = None) -> tuple[Any, Path]:
     """Run `scenario` x `controller` once while rendering it into `folder`/video.mp4
-    (atomically: a temporary file renamed when complete); returns (VideoInfo, path).
-
-    A PhysicallyImpossibleState is re-raised (naming scenario, controller and time) after
-    the frames up to it are kept as `folder`/video_partial.<ext>.
-    """
+    (written whole or not at all, :func:`hurex_mj.video.record_scenario`); returns
+    (VideoInfo, path). A PhysicallyImpossibleState is re-raised naming the scenario, the
+    controller, the time and `folder`/video_partial.mp4, the frames up to it."""
     from hurex_mj import video  # optional extra: Pillow and imageio-ffmpeg
 
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=".tmp-", suffix="-video.mp4", dir=folder)
-    os.close(fd)
-    tmp = Path(name)
-    candidates = (tmp, tmp.with_suffix(".gif"))  # the recorder falls back to GIF without ffmpeg
-    try:
-        info = video.record_scenario(scenario, controller, tmp, duration=duration, size=tuple(settings.size),
-                                     fps=settings.fps, camera=settings.camera, progress=progress)
-    except PhysicallyImpossibleState as exc:
-        kept = None
-        for partial_tmp in candidates:
-            if kept is None and partial_tmp.exists() and partial_tmp.stat().st_size > 0:
-                kept = folder / f"video_partial{partial_tmp.suffix}"
-                os.chmod(partial_tmp, file_mode())
-                os.replace(partial_tmp, kept)
-            partial_tmp.unlink(missing_ok=True)
-        raise exc.kept(str(kept) if kept else None) from exc
-    except BaseException:
-        for leftover in candidates:
-            leftover.unlink(missing_ok=True)
-        raise
-    final = folder / f"video.{info.format}"
-    os.chmod(info.path, file_mode())
-    os.replace(info.path, final)
-    for leftover in candidates:
-        leftover.unlink(missing_ok=True)
-    return info, final
+    info = video.record_scenario(scenario, controller, folder / "video.mp4", duration=duration,
+                                 size=tuple(settings.size), fps=settings.fps, camera=settings.camera,
+                                 progress=progress)
+    return info, info.path
 
 
 def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duration: float | None = None,
@@ -136,12 +111,30 @@ def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duratio
     out_dir = Path(out_dir)
     scenario = load_scenario(scenario_spec)
     folder = run_folder(out_dir, scenario.name, controller)
+    # Everything is written into <controller>.partial and swapped in when complete: the
+    # run's folder is the old one or the whole new one, and what an interrupted or failed
+    # run left (a partial video) stays under the .partial name.
+    staging = staging_folder(folder)
+    try:
+        record = _measure_and_write(scenario, controller, out_dir, folder, staging, duration, figures, progress,
+                                    video, set_name)
+    except BaseException:
+        if not any(staging.iterdir()):
+            staging.rmdir()
+        raise
+    replace_folder(staging, folder)
+    return record
+
+
+def _measure_and_write(scenario: Any, controller: str, out_dir: Path, folder: Path, staging: Path,
+                       duration: float | None, figures: bool, progress: Callable[[float], None] | None,
+                       video: VideoSettings | None, set_name: str | None) -> dict[str, Any]:
     files: dict[str, str] = {}
     tic = time.perf_counter()
     if video is None:
         log, info = run_scenario(scenario, controller, duration=duration, progress=progress), None
     else:
-        info, video_path = record_video(scenario, controller, folder, video, duration=duration, progress=progress)
+        info, video_path = record_video(scenario, controller, staging, video, duration=duration, progress=progress)
         log = info.log
         files["video"] = video_path.name
     wall = time.perf_counter() - tic
@@ -157,7 +150,7 @@ def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duratio
                        "video_encode_s": float(info.encode_seconds), "video_fallback": info.fallback})
     title = f"{scenario.name}, {controller_label(controller)}"
     record["folder"] = str(folder.relative_to(out_dir)) if folder.is_relative_to(out_dir) else str(folder)
-    record["files"] = write_run(folder, log, record, title, figures, files)
+    record["files"] = write_run(staging, log, record, title, figures, files)
     return record
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS
-from hurex_mj.core.fields import FieldError
+from hurex_mj.core.fields import FieldError, InputError
 from hurex_mj.sim.scenario import tagged
 
 #: The values of ``sets`` / ``--set``.
@@ -48,7 +48,7 @@ def set_of(name: str) -> str:
 def set_scenarios(sets: str = "all") -> list[str]:
     """The scenario names of a set choice ("paper", "extended" or "all": paper first)."""
     if sets not in SET_CHOICES:
-        raise ValueError(f"set = {sets!r} is not one of the allowed values: {', '.join(SET_CHOICES)}")
+        raise InputError(f"set = {sets!r} is not one of the allowed values: {', '.join(SET_CHOICES)}")
     names = [e.scenario for e in paper_set()] if sets in ("paper", "all") else []
     return names + (list(extended_set()) if sets in ("extended", "all") else [])
 

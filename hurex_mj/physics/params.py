@@ -14,7 +14,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from hurex_mj.core import units
-from hurex_mj.core.fields import Field, FieldError, check_declared, declare, declared, spec_range, unknown_names
+from hurex_mj.core.fields import (
+    Field,
+    FieldError,
+    InputError,
+    check_declared,
+    declare,
+    declared,
+    spec_range,
+    unknown_names,
+)
 from hurex_mj.physics import pneumatic_kernel as kernel
 
 
@@ -49,7 +58,10 @@ class TwinParams:
         2.0, "bar", 0.0, 10.0,
         "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
         "state is treated as impossible; a fast co-contracted release reaches +1.5 bar")
-    timestep: float = _param(0.001, "s", 0.0, 0.01, "chosen by the convergence study (README)", low_open=True)
+    timestep: float = _param(0.001, "s", 0.0, 0.005, "chosen by the convergence study (README); at most 5 ms: the "
+                             "hip drive's explicit PD needs kv dt < 2 (measured: the shipped scenarios run at 5 ms "
+                             "and leave the joint range at 10 ms); it must also divide the controller's period",
+                             low_open=True)
 
     def __post_init__(self) -> None:
         check_declared(self)  # numpy scalars become plain floats
@@ -99,6 +111,18 @@ class TwinParams:
         """Both PMAs' contraction at theta_k = 0, m: x_i + r pi/4 (eq 14)."""
         return self.initial_contraction + self.pulley_radius * units.EQ14_OFFSET_RAD
 
+    def steps_in(self, period: float, what: str = "the controller period") -> int:
+        """The whole number of timesteps in `period` s; FieldError naming the timestep when
+        it does not divide the period (a 3 ms step would turn a 10 ms tick into 9 ms)."""
+        ratio = period / self.timestep
+        steps = round(ratio)
+        if steps < 1 or abs(ratio - steps) > 1e-9 * max(1.0, ratio):
+            allowed = f"a whole fraction of {what} of {period:g} s (e.g. {period / max(1, round(ratio + 0.5)):g} s)"
+            raise FieldError("timestep", self.timestep, allowed,
+                             f"timestep = {self.timestep:g} s does not divide {what} of {period:g} s; allowed: "
+                             f"{allowed}")
+        return steps
+
     def pneumatics(self) -> "PneumaticConstants":
         """The constants of eqs 7-8 as plain floats, for the hot paths (callbacks, feed-forward)."""
         choked, unchoked = kernel.flow_coefficients(self.gamma, self.gas_constant, self.temperature)
@@ -132,7 +156,7 @@ def check_names(changes: dict) -> None:
     known = set(declared(TwinParams))
     unknown = unknown_names(changes, known)
     if unknown:
-        raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {', '.join(sorted(known))}")
+        raise InputError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {', '.join(sorted(known))}")
 
 
 def parameter_table(params: TwinParams | None = None) -> str:

@@ -23,8 +23,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.core import units
+from hurex_mj.core.fields import InputError
+from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 
 _NOMINAL = TwinParams()
@@ -85,7 +86,7 @@ def mass_flow(area_m2: ArrayLike, p_up_pa: ArrayLike, p_down_pa: ArrayLike, *,
     area, p_up, p_down = np.broadcast_arrays(np.asarray(area_m2, float), np.asarray(p_up_pa, float),
                                              np.asarray(p_down_pa, float))
     if np.any(p_up <= 0.0) or np.any(p_down <= 0.0):
-        raise ValueError("p_up_pa and p_down_pa must be absolute pressures in (0, inf) Pa")
+        raise InputError("p_up_pa and p_down_pa must be absolute pressures in (0, inf) Pa")
     return np.asarray(_mass_flow_vector(area, p_up, p_down, discharge, critical_ratio, gamma,
                                         gas_constant, temperature))
 

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 
+from hurex_mj.core.fields import Field, InputError
+from hurex_mj.core.units import contraction_m_to_percent
 from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.fields import Field
-from hurex_mj.core.units import contraction_m_to_percent
 
 #: Mean cable tension of a rest state, N: the default co-contraction F_n of the controllers
 #: and of the plant's initial state.
@@ -32,7 +32,7 @@ def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_forc
     """Gauge pressures (bar) that hold `knee` rad at rest with mean cable tension `mean_force` N (eq 10, 14)."""
     forces = holding_forces(params, knee, hip, mean_force)
     if np.any(forces < 0.0):
-        raise ValueError(f"mean_force = {mean_force} N is too small to keep both cables in tension at "
+        raise InputError(f"mean_force = {mean_force} N is too small to keep both cables in tension at "
                          f"knee = {knee} rad: it must exceed {abs(forces[0] - forces[1]) / 2:.1f} N")
     contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
                                             pulley_radius=params.pulley_radius)

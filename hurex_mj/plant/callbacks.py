@@ -32,7 +32,14 @@ from hurex_mj.core.units import PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.hip import Trajectory
-from hurex_mj.plant.model import ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE, KneeIndices
+from hurex_mj.plant.model import (
+    ACT_AIR_IN,
+    ACT_AIR_OUT,
+    ACT_PRESSURE,
+    KneeIndices,
+    install_callbacks,
+    installed_callbacks,
+)
 from hurex_mj.plant.valves import ValveBank
 
 #: Bandwidth of the hip drive's residual PD loop, rad/s. The feed-forward is exact up to
@@ -40,6 +47,13 @@ from hurex_mj.plant.valves import ValveBank
 #: step kv dt = 0.4 keeps it well inside the explicit stability limit (kv dt < 2).
 HIP_DRIVE_BANDWIDTH = 200.0
 HIP_DRIVE_DAMPING_RATIO = 1.0
+
+
+#: MuJoCo's callbacks are process-wide, so which twin's are installed is process-wide state
+#: too: the twins whose ``installed()`` block is open (innermost last), and the callbacks
+#: that were installed before the first of them.
+_OPEN: list["PneumaticCallbacks"] = []
+_BEFORE_TWINS: dict[str, Callable | None] = {}
 
 
 class KneeLoad(Protocol):
@@ -80,31 +94,32 @@ class PneumaticCallbacks:
         self._depth = 0
 
     # ---- install / restore ----
+    def _own(self) -> dict[str, Callable]:
+        return {"dyn": self.act_dyn, "gain": self.act_gain, "bias": self.act_bias, "control": self.control}
+
     @contextlib.contextmanager
     def installed(self) -> Iterator["PneumaticCallbacks"]:
         """Install the callbacks for the block; restore the previous ones afterwards.
 
-        Re-entrant: a nested block keeps the outer installation.
+        Re-entrant: a nested block keeps the outer installation. Blocks of several twins
+        may close in any order: on leaving, the innermost twin still open is installed, or
+        when none is, the callbacks that were installed before the first twin's block.
         """
         if self._depth == 0:
-            self._previous = {
-                "dyn": mujoco.get_mjcb_act_dyn(), "gain": mujoco.get_mjcb_act_gain(),
-                "bias": mujoco.get_mjcb_act_bias(), "control": mujoco.get_mjcb_control()}
-            mujoco.set_mjcb_act_dyn(self.act_dyn)
-            mujoco.set_mjcb_act_gain(self.act_gain)
-            mujoco.set_mjcb_act_bias(self.act_bias)
-            mujoco.set_mjcb_control(self.control)
+            if not _OPEN:
+                _BEFORE_TWINS.clear()
+                _BEFORE_TWINS.update(installed_callbacks())
+            self._previous = installed_callbacks()
+            _OPEN.append(self)
+            install_callbacks(self._own())
         self._depth += 1
         try:
             yield self
         finally:
             self._depth -= 1
             if self._depth == 0:
-                mujoco.set_mjcb_act_dyn(self._previous["dyn"])
-                mujoco.set_mjcb_act_gain(self._previous["gain"])
-                mujoco.set_mjcb_act_bias(self._previous["bias"])
-                mujoco.set_mjcb_control(self._previous["control"])
-                self._previous = {}
+                _OPEN.remove(self)
+                install_callbacks(_OPEN[-1]._own() if _OPEN else dict(_BEFORE_TWINS))
 
     # ---- fall-through for other models ----
     def _other_actuator(self, key: str, default: float, m, d, i):

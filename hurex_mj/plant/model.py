@@ -3,19 +3,22 @@
 The MJCF files hold the structure and nominal values; this module writes the
 parametrised values (masses, inertias, lengths, friction, limits, pulley radius,
 gravity, timestep) into them with ``dm_control.mjcf`` and compiles. Nothing here
-touches callbacks: the model compiles with none installed (MuJoCo issue #1014).
+installs callbacks: a model compiles with none installed (MuJoCo issue #1014), which
+:func:`no_callbacks` guarantees for the block that compiles.
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
+from typing import Callable, Iterator
 
 import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from hurex_mj.physics.params import TwinParams
 from hurex_mj.core.resources import asset_path
+from hurex_mj.physics.params import TwinParams
 
 #: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
 #: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
@@ -123,10 +126,38 @@ def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
         hip_knee_mass=row + cols.index(hip_dof))
 
 
+def installed_callbacks() -> dict[str, Callable | None]:
+    """The four MuJoCo callbacks the twin uses, as installed now (process-wide)."""
+    return {"dyn": mujoco.get_mjcb_act_dyn(), "gain": mujoco.get_mjcb_act_gain(),
+            "bias": mujoco.get_mjcb_act_bias(), "control": mujoco.get_mjcb_control()}
+
+
+def install_callbacks(callbacks: dict[str, Callable | None]) -> None:
+    """Install (None: remove) the four MuJoCo callbacks the twin uses."""
+    mujoco.set_mjcb_act_dyn(callbacks["dyn"])
+    mujoco.set_mjcb_act_gain(callbacks["gain"])
+    mujoco.set_mjcb_act_bias(callbacks["bias"])
+    mujoco.set_mjcb_control(callbacks["control"])
+
+
+@contextlib.contextmanager
+def no_callbacks() -> Iterator[None]:
+    """No MuJoCo callback during the block, the installed ones back after it: compiling a
+    model while a Python callback is installed fails (MuJoCo #1014), e.g. building a twin
+    inside another twin's ``with twin.callbacks():``."""
+    saved = installed_callbacks()
+    install_callbacks(dict.fromkeys(saved))
+    try:
+        yield
+    finally:
+        install_callbacks(saved)
+
+
 def compile_model(params: TwinParams, scene: bool = True) -> tuple[mujoco.MjModel, mjcf.RootElement]:
     """Compile the knee for `params`. Returns the mjModel and the MJCF tree it came from."""
     root = build_mjcf(params, scene=scene)
-    model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    with no_callbacks():
+        model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
     return model, root
 
 
@@ -137,5 +168,5 @@ def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return dense
 
 
-__all__ = ["build_mjcf", "compile_model", "resolve_indices", "KneeIndices", "mass_matrix", "ACT_AIR_IN",
+__all__ = ["build_mjcf", "compile_model", "no_callbacks", "installed_callbacks", "install_callbacks", "resolve_indices", "KneeIndices", "mass_matrix", "ACT_AIR_IN",
            "ACT_AIR_OUT", "ACT_PRESSURE"]

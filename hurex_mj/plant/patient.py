@@ -30,9 +30,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hurex_mj.plant.disturbances import Spasticity, TorquePulse
 from hurex_mj.core.fields import Field, check_declared, declare
-
+from hurex_mj.plant.disturbances import Spasticity, TorquePulse
 
 _ASSUMED = "assumption (module docstring)"
 

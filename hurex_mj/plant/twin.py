@@ -37,18 +37,21 @@ from typing import Iterator, Sequence
 
 import mujoco
 import numpy as np
-from hurex_mj.core.fields import check_number
+
+from hurex_mj.core.fields import InputError, check_number
 from hurex_mj.core.units import MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.model import build_mjcf
+from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
 from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 
+#: Gauge pressure of both PMAs after a reset without pressures, bar (capped at the supply).
+DEFAULT_PRESSURE_BAR = 2.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
 
@@ -104,7 +107,8 @@ class KneeTwin:
         check_names(overrides)
         self.params = (params or TwinParams()).replace(**overrides) if overrides else (params or TwinParams())
         self.mjcf_model = build_mjcf(self.params)
-        self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
+        with no_callbacks():  # compiling fails while a Python callback is installed (MuJoCo #1014)
+            self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
         self.indices = self.physics.indices
@@ -115,25 +119,30 @@ class KneeTwin:
                                              hip or Constant(0.0), knee_loads)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
         self._time_at_reset = 0.0
+        #: The state error that stopped the twin; stepping is refused until reset().
+        self._impossible: PhysicallyImpossibleState | None = None
         self.reset()
 
     # ---- lifecycle ----
-    def reset(self, knee: float = 0.0, pressures_bar: Sequence[float] = (2.0, 2.0), *,
+    def reset(self, knee: float = 0.0, pressures_bar: Sequence[float] | None = None, *,
               knee_velocity: float = 0.0, seed: int | None = None) -> Measurement:
-        """Start at rest: knee angle (rad), PMA gauge pressures (bar), hip on its trajectory.
-
-        Re-seeds the sensor noise with `seed` (default: the constructor's seed), so a
-        reset run is reproducible bit for bit. Returns the first measurement.
+        """Start at rest: knee angle (rad), PMA gauge pressures (bar; default
+        :data:`DEFAULT_PRESSURE_BAR` each, or the supply when that is lower), hip on its
+        trajectory. Re-seeds the sensor noise with `seed` (default: the constructor's
+        seed), so a reset run is reproducible bit for bit. Returns the first measurement.
         """
         p = self.params
+        if pressures_bar is None:
+            pressures_bar = (min(DEFAULT_PRESSURE_BAR, p.supply_pressure_bar),) * 2
         _check_range("knee", knee, -p.knee_limit, p.knee_limit, "rad")
         _check_range("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
         pressures = tuple(pressures_bar)
         if len(pressures) != 2:
-            raise ValueError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
+            raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
             _check_range(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
         mujoco.mj_resetData(self.model, self.data)
+        self._impossible = None
         idx = self.indices
         hip_angle, hip_velocity, _ = self._callbacks.hip.state(0.0)
         self.data.qpos[idx.hip_qpos] = hip_angle
@@ -168,17 +177,21 @@ class KneeTwin:
         """
         duties = tuple(valves)
         if len(duties) != 2:
-            raise ValueError(f"valves must be two duties in [-1, 1], got {valves!r}")
+            raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):
             if isinstance(u, bool) or not isinstance(u, numbers.Real) or not math.isfinite(u):
-                raise ValueError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
+                raise InputError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
                                  "(values outside are clipped)")
         dt = self.params.timestep
         if duration is not None and not (math.isfinite(duration) and duration >= dt * (1.0 - 1e-9)):
-            raise ValueError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s "
+            raise InputError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s "
                              f"(rounded to whole timesteps of {dt:g} s)")
         n = 1 if duration is None else max(1, int(round(duration / dt)))
         self._check_integrity()
+        if self._impossible is not None:
+            raise PhysicallyImpossibleState(
+                f"the twin stopped in a physically impossible state at t = {self._impossible.time:.4f} s "
+                f"({self._impossible.reason}); call reset() before stepping again", time=self._impossible.time)
         for k, act_id in enumerate(self.indices.pma_actuators):
             self.data.ctrl[act_id] = clip_duty(float(duties[k]))
         with self._callbacks.installed():
@@ -317,7 +330,7 @@ class KneeTwin:
                                        f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
             contraction = contractions[k]
             if not lo <= contraction <= hi:
-                self._raise_impossible(f"PMA {k} contraction {contraction!r} m is outside [{lo}, {hi}] m (0-25 %)")
+                self._raise_impossible(f"PMA {k} contraction {float(contraction)!r} m is outside [{lo}, {hi}] m (0-25 %)")
             if d.actuator_force[idx.pma_actuators[k]] > 0.0:
                 self._raise_impossible(f"cable {k} pushes with {d.actuator_force[idx.pma_actuators[k]]!r} N")
         if not (math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[1]) and math.isfinite(d.act.sum())):
@@ -326,7 +339,8 @@ class KneeTwin:
             self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
 
     def _raise_impossible(self, what: str) -> None:
-        raise PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}", time=self.time)
+        self._impossible = PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}", time=self.time, reason=what)
+        raise self._impossible
 
     def _warnings(self) -> dict[str, int]:
         numbers = self.data.warning.number

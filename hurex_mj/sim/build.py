@@ -8,17 +8,15 @@ the scenario's to choose: ``[run] initial_mean_force_n``, else the controller's
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.plant.valves import ProportionalValves
-from hurex_mj.sim import schema
-from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim import runner
-from hurex_mj.sim.scenario import Scenario, check_buildable, make_controller, make_reference
+from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.scenario import Scenario, check_buildable, make_controller, make_reference, run_duration
 
 
 @dataclass(frozen=True)
@@ -32,18 +30,6 @@ class Setup:
     reference: Any
     duration: float
     initial_mean_force: float
-
-
-def run_duration(scenario: Scenario, reference: Any = None, override: float | None = None) -> float:
-    """Run length, s: `override`, else [run] duration_s, else the reference's hint, else 60 s."""
-    if override is not None:
-        return float(schema.DURATION.check("duration", override))
-    if scenario.run.duration_s is not None:
-        return float(scenario.run.duration_s)
-    hint = getattr(reference, "duration", None)
-    if isinstance(hint, (int, float)) and math.isfinite(hint) and hint > 0:
-        return float(hint)
-    return schema.DEFAULT_DURATION_S
 
 
 def initial_mean_force(scenario: Scenario, controller_name: str) -> float:

@@ -36,6 +36,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
+from hurex_mj.core.fields import InputError
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 from hurex_mj.sim.runner import reset_on_reference
@@ -58,7 +59,7 @@ class KneeEnv(dm_env.Environment):
         dt = self.twin.params.timestep
         steps = round(control_timestep / dt)
         if steps < 1 or abs(steps * dt - control_timestep) > 1e-9:
-            raise ValueError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
+            raise InputError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
                              f"timesteps of {dt:g} s")
         self.control_timestep = control_timestep
         self._n_steps = int(round(self.duration / control_timestep))

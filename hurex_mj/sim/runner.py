@@ -15,6 +15,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from hurex_mj.controllers.base import Controller, ReferenceSample
+from hurex_mj.core.fields import FieldError
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
 from hurex_mj.plant.twin import KneeTwin
 from hurex_mj.sim.runlog import RunLog
@@ -50,9 +51,11 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     log row.
     """
     ts = controller.sample_time
+    twin.params.steps_in(ts, "the controller's period")  # the twin must hold each duty for a whole tick
     n_ticks = int(round(duration / ts))
     if n_ticks < 1:
-        raise ValueError(f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
+        raise FieldError("duration", duration, f"[{ts:g}, inf) s",
+                         f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
     measurement = reset_on_reference(twin, reference, initial_mean_force)
     controller.reset()
     rows: dict[str, list] = {f.name: [] for f in fields(RunLog)}

@@ -13,23 +13,20 @@ range: ``scenarios/README.md``. Building and running a scenario: :mod:`hurex_mj.
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
-from hurex_mj.controllers import CONTROLLERS, controller_options
 from hurex_mj.controllers import make_controller as make_named_controller
-from hurex_mj.core.fields import Choice, FieldError, Names, Text, declared
+from hurex_mj.core.fields import Choice, FieldError, Text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.plant.patient import PatientKnee
-from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
-from hurex_mj.sim import schema
+from hurex_mj.plant.sensors import SensorSpec
+from hurex_mj.sim import schema, tables
 from hurex_mj.sim.schema import RunSettings
-from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES
+from hurex_mj.sim.tables import ScenarioError
 from hurex_mj.tasks.references import make_reference as make_named_reference
 
 if sys.version_info >= (3, 11):
@@ -39,20 +36,6 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "reference", "nominal", "plant", "sensors", "valves",
                   "patient", "disturbance", "run", "controller")
-
-
-class ScenarioError(ValueError):
-    """A scenario file is invalid. ``source`` is the file (None for a mapping), ``key`` the
-    offending key as written (e.g. ``plant.shank_mass_kg``, None when not one key)."""
-
-    def __init__(self, message: str, *, source: Path | None = None, key: str | None = None) -> None:
-        super().__init__(f"{source}: {message}" if source is not None else message)
-        self.source = source
-        self.key = key
-        self.reason = message
-
-    def in_file(self, source: Path) -> "ScenarioError":
-        return ScenarioError(self.reason, source=source, key=self.key)
 
 
 def _error(exc: FieldError, where: str = "") -> ScenarioError:
@@ -139,11 +122,18 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
     so their own option errors surface now, with the file and key, not mid-run.
     """
     path = resolve(spec)
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"not UTF-8 text (byte {exc.start}): a scenario is a TOML text file", source=path) from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot be read: {exc.strerror or exc}", source=path) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"not valid TOML: {exc}", source=path) from None
+    except RecursionError:
+        raise ScenarioError("not a scenario: nested too deeply for a TOML parser", source=path) from None
     try:
         scenario = parse(data, name=path.stem, source=path, text=text)
         if check_components:
@@ -155,210 +145,28 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
 
 def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | None = None, text: str = "") -> Scenario:
     """Validate a scenario given as a mapping (parsed TOML). Errors name the key, not the file."""
-    _reject_unknown("top level", data, TOP_LEVEL_KEYS)
+    tables.reject_unknown("top level", data, TOP_LEVEL_KEYS)
     notes: list[str] = []
     try:
-        nominal = _params("nominal", _table(data, "nominal"), TwinParams(), notes)
-        plant = _params("plant", _table(data, "plant"), nominal, notes)
-        kind, options = _reference(_table(data, "reference", required=True), notes)
-        sensors, sensor_settings = _sensors(_table(data, "sensors"))
-        valves = _read("valves", _table(data, "valves"), schema.VALVE_KEYS)
-        run = RunSettings(**_read("run", _table(data, "run"), schema.run_keys()))
+        nominal = tables.params_table("nominal", tables.table(data, "nominal"), TwinParams(), notes)
+        plant = tables.params_table("plant", tables.table(data, "plant"), nominal, notes)
+        kind, options = tables.reference_table(tables.table(data, "reference", required=True), notes)
+        sensors, sensor_settings = tables.sensors_table(tables.table(data, "sensors"))
+        valves = tables.read_keys("valves", tables.table(data, "valves"), schema.VALVE_KEYS)
+        run = RunSettings(**tables.read_keys("run", tables.table(data, "run"), schema.run_keys()))
         return Scenario(
             name=schema.NAME.check("name", data.get("name", name)),
             description=Text().check("description", data.get("description", "")),
             figure=Text().check("figure", data.get("figure", "")),
-            tags=_tags(data.get("tags", [])),
+            tags=tables.tags_value(data.get("tags", [])),
             reference_kind=kind, reference_options=options, nominal=nominal, plant=plant,
-            plant_changes=_changes(nominal, plant), sensors=sensors, sensor_settings=sensor_settings,
+            plant_changes=tables.plant_changes(nominal, plant), sensors=sensors, sensor_settings=sensor_settings,
             valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area", (0.0, 0.0)),
-            disturbances=_patient(_table(data, "patient")) + _disturbances(data.get("disturbance", [])), run=run,
-            controller_options=_controller_options(_table(data, "controller")),
+            disturbances=tables.patient_table(data) + tables.disturbance_tables(data.get("disturbance", [])), run=run,
+            controller_options=tables.controller_table(tables.table(data, "controller")),
             source=source, text=text, deprecations=tuple(notes))
     except FieldError as exc:
         raise _error(exc) from None
-
-
-def _table(data: Mapping[str, Any], key: str, required: bool = False) -> dict[str, Any]:
-    if key not in data:
-        if required:
-            raise ScenarioError(f"[{key}] is missing; it is required", key=key)
-        return {}
-    value = data[key]
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{key} must be a table ([{key}]), got {value!r}", key=key)
-    return value
-
-
-def _reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str], listing: str | None = None) -> None:
-    """Raise for the first key of `table` not in `allowed`, listing them (or `listing`) and the closest match."""
-    unknown = [k for k in table if k not in allowed]
-    if unknown:
-        close = difflib.get_close_matches(unknown[0], allowed, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}{hint}; allowed keys: {listing or ', '.join(allowed)}",
-                            key=f"{where}.{unknown[0]}")
-
-
-def _read(where: str, table: Mapping[str, Any], keys: Mapping[str, schema.Key]) -> dict[str, Any]:
-    """Attribute -> checked value of every key of `table` (unknown keys rejected)."""
-    _reject_unknown(where, table, tuple(keys))
-    return {keys[k].attribute: keys[k].read(where, v) for k, v in table.items()}
-
-
-def _tags(value: Any) -> tuple[str, ...]:
-    return () if value == [] else Names(tuple(schema.TAGS)).check("tags", value)
-
-
-# ---- [nominal] / [plant] ----
-
-def _params(where: str, table: Mapping[str, Any], base: TwinParams, notes: list[str]) -> TwinParams:
-    keys = schema.param_keys()
-    key_of = {k.attribute: toml for toml, k in keys.items()}
-    old_names = schema.deprecated_param_names()
-    scales = {f"{attribute}_scale": attribute for attribute in key_of}
-    native = declared(TwinParams)
-    listing = ", ".join(keys) + ", or <field>_scale (a factor of the nominal value) for any field: " + ", ".join(scales)
-    _reject_unknown(where, table, tuple(keys) + tuple(scales) + tuple(old_names), listing)
-    changes: dict[str, float] = {}
-    for given, value in table.items():
-        if given in scales:
-            attribute = scales[given]
-            if key_of[attribute] in table or attribute in table:
-                raise ScenarioError(f"{where}: give either {key_of[attribute]} or {given}, not both",
-                                    key=f"{where}.{given}")
-            factor = schema.SCALE.check(f"{where}.{given}", value)
-            changes[attribute] = float(getattr(base, attribute)) * factor
-            try:
-                native[attribute].check(attribute, changes[attribute])
-            except FieldError:
-                raise ScenarioError(f"{where}.{given} = {factor!r} gives {attribute} = {changes[attribute]:g}, "
-                                    f"outside its allowed range {native[attribute].range_text()}",
-                                    key=f"{where}.{given}") from None
-        elif given in old_names:  # 0.1 name: the value is in the field's own (SI) unit
-            if old_names[given] in table:
-                raise ScenarioError(f"{where}: give either {old_names[given]} or its deprecated name {given}, "
-                                    "not both", key=f"{where}.{given}")
-            notes.append(f"{where}.{given} is deprecated; use {where}.{old_names[given]} (in "
-                         f"{keys[old_names[given]].spec.unit})")
-            changes[given] = native[given].check(f"{where}.{given}", value)
-        else:
-            changes[keys[given].attribute] = float(keys[given].read(where, value))
-    try:
-        return base.replace(**changes)
-    except ValueError as exc:  # a cross-field check of TwinParams
-        raise ScenarioError(f"{where}: {exc}", key=f"{where}.{getattr(exc, 'field', '')}") from None
-
-
-def _changes(nominal: TwinParams, plant: TwinParams) -> dict[str, float]:
-    return {f.name: getattr(plant, f.name) for f in dataclasses.fields(TwinParams)
-            if getattr(plant, f.name) != getattr(nominal, f.name)}
-
-
-# ---- [reference] ----
-
-def _reference(table: Mapping[str, Any], notes: list[str]) -> tuple[str, dict[str, Any]]:
-    kinds = tuple(REFERENCES)
-    if "kind" not in table:
-        raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds)}", key="reference.kind")
-    kind = Choice(kinds).check("reference.kind", table["kind"])
-    options = {}
-    renames = DEPRECATED_OPTIONS.get(kind, {})
-    for name, value in table.items():
-        if name == "kind":
-            continue
-        if name in renames:
-            notes.append(f"reference.{name} is deprecated; use reference.{renames[name]}")
-            if renames[name] in table:
-                raise ScenarioError(f"reference: give either {renames[name]} or its deprecated name {name}, not both")
-            name = renames[name]
-        options[name] = value
-    allowed = tuple(schema.reference_keys(kind))
-    _reject_unknown(f"reference (kind {kind!r})", options, ("kind",) + allowed)
-    return kind, options
-
-
-# ---- [sensors] ----
-
-def _sensors(table: Mapping[str, Any]) -> tuple[SensorSpec, dict[str, Any]]:
-    _reject_unknown("sensors", table, tuple(schema.SENSOR_KEYS))
-    settings = {k: schema.SENSOR_KEYS[k].spec.check(f"sensors.{k}", v) for k, v in table.items()}
-    spec = SensorSpec.realistic() if settings.get("preset") == "realistic" else SensorSpec.ideal()
-    for toml, value in settings.items():
-        key = schema.SENSOR_KEYS[toml]
-        if toml == "preset":
-            continue
-        channel, attribute = key.attribute.split(".")
-        channels = ("knee", "knee_velocity", "hip", "cable_forces", "pressures_bar") if channel == "*" else (channel,)
-        for name in channels:
-            spec = _replace_channel(spec, name, **{attribute: key.to_attribute(value)})
-    return spec, settings
-
-
-def _replace_channel(spec: SensorSpec, channel: str, **changes: float) -> SensorSpec:
-    current: ChannelSpec = getattr(spec, channel)
-    return dataclasses.replace(spec, **{channel: dataclasses.replace(current, **changes)})
-
-
-# ---- [patient], [[disturbance]] ----
-
-def _patient(table: Mapping[str, Any]) -> tuple[Any, ...]:
-    """A PatientKnee from the [patient] table (none if the table is absent)."""
-    if not table:
-        return ()
-    values = _read("patient", table, schema.PATIENT_KEYS)
-    spastic = {k: values.pop(f"{k}") for k in ("gain", "threshold") if k in values}
-    spasticity = None
-    if spastic.get("gain", 0.0) > 0.0:
-        spasticity = schema.DISTURBANCE_CLASSES["spasticity"](**spastic)
-    try:
-        return (PatientKnee(**values, spasticity=spasticity),)
-    except FieldError as exc:
-        raise ScenarioError(f"patient: {exc}", key=f"patient.{exc.field}") from None
-
-
-def _disturbances(entries: Any) -> tuple[Any, ...]:
-    if isinstance(entries, dict):
-        entries = [entries]
-    if not isinstance(entries, list):
-        raise ScenarioError(f"disturbance must be an array of tables ([[disturbance]]), got {entries!r}",
-                            key="disturbance")
-    return tuple(_disturbance(f"disturbance[{k}]", entry) for k, entry in enumerate(entries))
-
-
-def _disturbance(where: str, entry: Any) -> Any:
-    if not isinstance(entry, dict):
-        raise ScenarioError(f"{where} must be a table, got {entry!r}", key=where)
-    kinds = tuple(schema.DISTURBANCE_CLASSES)
-    if "kind" not in entry:
-        raise ScenarioError(f"{where}.kind is missing; allowed values: {', '.join(kinds)}", key=f"{where}.kind")
-    kind = Choice(kinds).check(f"{where}.kind", entry["kind"])
-    keys = schema.disturbance_keys(kind)
-    values = _read(f"{where} (kind {kind!r})", {k: v for k, v in entry.items() if k != "kind"}, keys)
-    for key in keys.values():
-        if key.required and key.attribute not in values:
-            raise ScenarioError(f"{where}.{key.toml} is missing; it is required for kind {kind!r} "
-                                f"(range {key.spec.range_text()})", key=f"{where}.{key.toml}")
-    try:
-        return schema.DISTURBANCE_CLASSES[kind](**values)
-    except FieldError as exc:
-        raise ScenarioError(f"{where}: {exc}", key=f"{where}.{exc.field}") from None
-
-
-# ---- [controller] ----
-
-def _controller_options(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    controllers = tuple(CONTROLLERS)
-    common = {k: v for k, v in table.items() if not isinstance(v, dict)}
-    specific = {k: v for k, v in table.items() if isinstance(v, dict)}
-    _reject_unknown("controller", specific, controllers)
-    merged = {}
-    for name in controllers:
-        allowed = tuple(controller_options(name))
-        _reject_unknown(f"controller (common to every controller, checked for {name})", common, allowed)
-        _reject_unknown(f"controller.{name}", specific.get(name, {}), allowed)
-        merged[name] = {**common, **specific.get(name, {})}
-    return merged
 
 
 # ---- the components a scenario names ----
@@ -380,11 +188,35 @@ def make_controller(scenario: Scenario, name: str) -> Any:
         raise ScenarioError(f"controller.{name}: {exc}", key=f"controller.{name}") from None
 
 
+def run_duration(scenario: Scenario, reference: Any = None, override: float | None = None) -> float:
+    """Run length, s: `override`, else [run] duration_s, else the reference's hint, else 60 s."""
+    if override is not None:
+        return float(schema.DURATION.check("duration", override))
+    if scenario.run.duration_s is not None:
+        return float(scenario.run.duration_s)
+    hint = getattr(reference, "duration", None)
+    if isinstance(hint, (int, float)) and math.isfinite(hint) and hint > 0:
+        return float(hint)
+    return schema.DEFAULT_DURATION_S
+
+
 def check_buildable(scenario: Scenario) -> None:
-    """Build the reference and every listed controller once (raises ScenarioError)."""
-    make_reference(scenario)
+    """Build the reference and every listed controller once, and check what a run of them
+    needs: the plant's timestep divides each controller's period, and the run lasts at
+    least one tick (raises ScenarioError naming the key)."""
+    reference = make_reference(scenario)
+    duration = run_duration(scenario, reference)
+    where = "run.duration_s" if scenario.run.duration_s is not None else f"reference (kind {scenario.reference_kind!r})"
     for name in scenario.run.controllers:
-        make_controller(scenario, name)
+        controller = make_controller(scenario, name)
+        period = controller.sample_time
+        try:
+            scenario.plant.steps_in(period, f"the {name} controller's period")
+        except FieldError as exc:
+            raise ScenarioError(f"plant.timestep_s: {exc}", key="plant.timestep_s") from None
+        if round(duration / period) < 1:
+            raise ScenarioError(f"{where}: the run lasts {duration:g} s, less than one {period:g} s tick of the {name} "
+                                f"controller", key=where)
 
 
 #: 0.1 names of this module that moved to :mod:`hurex_mj.sim.build` (aliases until 0.3).

@@ -31,7 +31,7 @@ import warnings
 from dataclasses import dataclass, field, fields
 
 from hurex_mj.core import conventions
-from hurex_mj.core.fields import Field, FieldError, check_declared, declare, declared
+from hurex_mj.core.fields import Field, FieldError, InputError, check_declared, declare, declared
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.tasks import gait
@@ -250,7 +250,7 @@ def renamed_options(kind: str, options: dict[str, object], where: str = "") -> d
         new = renames.get(name)
         if new is not None:
             if new in options:
-                raise ValueError(f"{where}give either {new} or its deprecated name {name}, not both")
+                raise InputError(f"{where}give either {new} or its deprecated name {name}, not both")
             warnings.warn(f"{where}reference option {name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)",
                           DeprecationWarning, stacklevel=3)
             name = new
@@ -262,7 +262,7 @@ def _lookup(kind: str) -> type:
     try:
         return REFERENCES[kind]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown reference kind {kind!r}; valid kinds: {', '.join(REFERENCES)}") from None
+        raise InputError(f"unknown reference kind {kind!r}; valid kinds: {', '.join(REFERENCES)}") from None
 
 
 def make_reference(kind: str, **options) -> _Reference:
@@ -275,7 +275,7 @@ def make_reference(kind: str, **options) -> _Reference:
     valid = list(reference_options(kind))
     unknown = sorted(set(options) - set(valid))
     if unknown:
-        raise ValueError(f"unknown option(s) {', '.join(unknown)} for the {kind} reference; "
+        raise InputError(f"unknown option(s) {', '.join(unknown)} for the {kind} reference; "
                          f"valid options: {', '.join(valid)}")
     return cls(**options)
 

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import InputError, check_number
 from hurex_mj.plant.hip import Constant, Trajectory
 
 
@@ -63,7 +63,7 @@ class Fourier:
     def __post_init__(self) -> None:
         check_number("period", self.period, 0.0, unit="s", low_open=True)
         if len(self.cos_coefficients) != len(self.sin_coefficients):
-            raise ValueError("cos_coefficients and sin_coefficients must have the same length")
+            raise InputError("cos_coefficients and sin_coefficients must have the same length")
 
     def scaled(self, factor: float, *, about_mean: bool = False) -> "Fourier":
         """The series times `factor` (every coefficient), or with `about_mean` only its
@@ -103,9 +103,9 @@ class Sampled:
     def __post_init__(self) -> None:
         t = np.asarray(self.times, float)
         if len(t) < 2 or len(t) != len(self.angles) or np.any(np.diff(t) <= 0):
-            raise ValueError("times must be at least two strictly increasing values, one per angle")
+            raise InputError("times must be at least two strictly increasing values, one per angle")
         if not np.all(np.isfinite(self.angles)):
-            raise ValueError("angles must be finite (rad)")
+            raise InputError("angles must be finite (rad)")
         object.__setattr__(self, "_slopes", tuple(np.gradient(np.asarray(self.angles, float), t)))
 
     def state(self, t: float) -> tuple[float, float, float]:

@@ -18,8 +18,15 @@ from hurex_mj.video.bench import benchmark_render, benchmark_text
 from hurex_mj.video.geometry import cable_anchor_angle, cable_path, ghost_pose, pma_segment, tangent_angle
 from hurex_mj.video.look import pma_length, pma_radius, pressure_rgba
 from hurex_mj.video.options import check_options, parse_size
-from hurex_mj.video.recorder import (FrameRenderer, VideoInfo, VideoRecorder, frames_due, record_run,
-                                     record_scenario, reference_curve)
+from hurex_mj.video.recorder import (
+                                     FrameRenderer,
+                                     VideoInfo,
+                                     VideoRecorder,
+                                     frames_due,
+                                     record_run,
+                                     record_scenario,
+                                     reference_curve,
+)
 from hurex_mj.video.scene import VIRTUAL_CAMERAS, add_decorations, camera_names, gl_available, make_camera, project
 from hurex_mj.video.writer import video_format
 

@@ -6,11 +6,9 @@ import time as wallclock
 from typing import Mapping, Sequence
 
 from hurex_mj.plant.twin import KneeTwin
-
 from hurex_mj.video.options import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, check_options
 from hurex_mj.video.recorder import FrameRenderer
 from hurex_mj.video.scene import QUALITIES, make_camera, make_renderer
-
 
 
 def benchmark_render(twin: KneeTwin | None = None, *, size: tuple[int, int] = DEFAULT_SIZE,

@@ -13,7 +13,9 @@ timestep. If ``fps`` exceeds the tick rate a frame is repeated to keep the clock
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import time as wallclock
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -23,6 +25,7 @@ import mujoco
 import numpy as np
 
 from hurex_mj.controllers.base import Controller
+from hurex_mj.core.files import file_mode, partial_name, writable_file
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.sim import runner
@@ -30,12 +33,17 @@ from hurex_mj.sim.build import build
 from hurex_mj.sim.scenario import Scenario, load_scenario
 from hurex_mj.video.geometry import resolve_geometry
 from hurex_mj.video.look import SEE_THROUGH_ALPHA
-from hurex_mj.video.options import (DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_QUALITY, DEFAULT_SIZE, MAX_GIF_FPS,
-                                    check_options)
+from hurex_mj.video.options import (
+    DEFAULT_CAMERA,
+    DEFAULT_FPS,
+    DEFAULT_QUALITY,
+    DEFAULT_SIZE,
+    MAX_GIF_FPS,
+    check_options,
+)
 from hurex_mj.video.overlay import Overlay, label_anchors
 from hurex_mj.video.scene import add_decorations, fade, make_camera, make_renderer, see_through_geoms
 from hurex_mj.video.writer import open_writer, video_format
-
 
 #: Tolerance on the frame clock, s (floating-point sums of timesteps).
 _CLOCK_TOLERANCE_S = 1e-6
@@ -290,12 +298,36 @@ def record_scenario(scenario: Scenario | str | Path, controller_name: str | None
     name = controller_name or scenario.run.controllers[0]
     setup = build(scenario, name, duration=duration)
     out = Path(out_path) if out_path is not None else Path(f"{scenario.name}_{name}.mp4")
+    writable_file(out, "out")
     options.setdefault("labels", {"scenario": scenario.name, "controller": name})
+    # Written under a temporary name, renamed when complete: `out` is the old file or the
+    # whole new video, never a truncated one.
+    tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
     try:
-        return record_run(setup.twin, setup.controller, setup.reference, setup.duration, out,
+        info = record_run(setup.twin, setup.controller, setup.reference, setup.duration, tmp,
                           initial_mean_force=setup.initial_mean_force, **options)
-    except PhysicallyImpossibleState as exc:
-        raise exc.during(scenario.name, name, setup.twin.time).kept(str(out)) from exc
+    except BaseException as exc:
+        kept = _keep_partial(tmp, out)
+        if isinstance(exc, PhysicallyImpossibleState):
+            raise exc.during(scenario.name, name, setup.twin.time).kept(str(kept) if kept else None) from exc
+        raise
+    final = out.with_suffix(info.path.suffix)  # a GIF fallback keeps its own extension
+    os.chmod(info.path, file_mode())
+    os.replace(info.path, final)
+    return dataclasses.replace(info, path=final)
+
+
+def _keep_partial(tmp: Path, out: Path) -> Path | None:
+    """Move what was written of an unfinished video to ``<stem>_partial<ext>`` (None: nothing)."""
+    kept = None
+    for written in (tmp, tmp.with_suffix(".gif")):  # the GIF fallback of an MP4
+        if written.exists():
+            if written.stat().st_size > 0 and kept is None:
+                kept = partial_name(out.with_suffix(written.suffix))
+                os.replace(written, kept)
+            else:
+                written.unlink()
+    return kept
 
 
 def _with_log(info: VideoInfo, log) -> VideoInfo:

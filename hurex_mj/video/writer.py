@@ -18,6 +18,7 @@ from typing import Protocol
 
 import numpy as np
 
+from hurex_mj.core.fields import InputError
 from hurex_mj.video.options import FORMATS, MAX_GIF_FPS
 
 
@@ -33,7 +34,7 @@ def video_format(path: Path | str) -> str:
     """The format a file extension asks for ('mp4', 'gif', 'webp'); ValueError otherwise."""
     suffix = Path(path).suffix.lower().lstrip(".")
     if suffix not in FORMATS:
-        raise ValueError(f"out = {str(path)!r}: unsupported video extension {Path(path).suffix!r}; "
+        raise InputError(f"out = {str(path)!r}: unsupported video extension {Path(path).suffix!r}; "
                          f"allowed: {', '.join('.' + f for f in FORMATS)}")
     return suffix
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from hurex_mj.analysis import metrics
+from hurex_mj.core.units import AIR_DENSITY_NORMAL_KG_M3
 from hurex_mj.experiments import PAPER_SET, evaluate_targets
 from hurex_mj.sim.runlog import RunLog
-from hurex_mj.core.units import AIR_DENSITY_NORMAL_KG_M3
 
 DT = 0.01
 AMPLITUDE = math.radians(10.0)

@@ -7,8 +7,8 @@ import json
 import math
 import os
 import subprocess
-import tempfile
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -16,8 +16,8 @@ import pytest
 from hurex_mj import cli
 from hurex_mj.experiments import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.sim.scenario import shipped_scenarios
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.sim.scenario import shipped_scenarios
 
 RECORD_KEYS = ("scenario", "controller", "rmse_deg", "max_abs_error_deg", "air_used_g", "air_used_nl",
                "valve_reversals", "phase_lag_s", "peak_pressure_bar", "tick_mean_us", "set", "min_pressure_bar",
@@ -237,8 +237,9 @@ def test_paper_video_impossible_state_keeps_the_partial_video_and_exits_3(gl, tm
     for f in failures:
         assert "shank_mass_plus50" in f["message"] and f"'{f['controller']}'" in f["message"] and "t = " in f["message"]
         assert "video_partial.mp4" in f["message"]
-        assert (out / "shank_mass_plus50" / f["controller"] / "video_partial.mp4").stat().st_size > 0
-        assert not (out / "shank_mass_plus50" / f["controller"] / "video.mp4").exists()
+        # the partial output stays under a name that says so; the run's own folder is not made
+        assert (out / "shank_mass_plus50" / f"{f['controller']}.partial" / "video_partial.mp4").stat().st_size > 0
+        assert not (out / "shank_mass_plus50" / f["controller"]).exists()
     assert {r["scenario"] for r in json.loads((out / "metrics.json").read_text())} == {"nominal_sine"}
     assert (out / "nominal_sine" / "pid" / "video.mp4").is_file()
     assert "shank_mass_plus50" in err and "## Failed runs" in (out / "REPORT.md").read_text()

@@ -15,15 +15,21 @@ import numpy as np
 import pytest
 
 import hurex_mj
-from hurex_mj.controllers import (CONTROLLERS, DEFAULTS, FeedforwardPID, ImpedancePID, controller_options,
-                                  make_controller)
+from hurex_mj.controllers import (
+    CONTROLLERS,
+    DEFAULTS,
+    FeedforwardPID,
+    ImpedancePID,
+    controller_options,
+    make_controller,
+)
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import FilteredDifference, LowPass, TrackingFilter, tracking_gains
 from hurex_mj.controllers.impedance_pid import split_torque, split_torque_rate
 from hurex_mj.controllers.pid import PID
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.tasks.references import make_reference
 from hurex_mj.plant.sensors import Measurement
+from hurex_mj.tasks.references import make_reference
 
 T = 0.01
 NOMINAL = TwinParams()
@@ -473,8 +479,8 @@ def test_same_feedback_gains_in_both_controllers():
 # Closed loop on the full twin (short horizon; full length in the slow tests)
 # ---------------------------------------------------------------------------------------
 def closed_loop(name, duration, *, noise_deg=None, seed=1, reference=None, **plant):
-    from hurex_mj.sim.runner import run
     from hurex_mj.plant.twin import KneeTwin
+    from hurex_mj.sim.runner import run
 
     ref = reference or make_reference("sine")
     sensors = hurex_mj.SensorSpec().with_knee_noise(math.radians(noise_deg)) if noise_deg else None

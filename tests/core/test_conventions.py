@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hurex_mj.core import conventions
-from hurex_mj.plant.model import compile_model
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.model import compile_model
 
 
 def test_signs_and_units():

@@ -7,8 +7,16 @@ import json
 import pytest
 
 from hurex_mj.analysis import report
-from hurex_mj.experiments import (EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET, SET_CHOICES, PaperResult,
-                                  select_scenarios, set_of, set_scenarios)
+from hurex_mj.experiments import (
+    EXTENDED_SET,
+    PAPER_CONTROLLERS,
+    PAPER_SET,
+    SET_CHOICES,
+    PaperResult,
+    select_scenarios,
+    set_of,
+    set_scenarios,
+)
 from hurex_mj.sim.scenario import load_scenario
 
 PAPER = [e.scenario for e in PAPER_SET]

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
-from hurex_mj.cli.info import SCHEMA_BEGIN, SCHEMA_END, with_schema
+import pytest
+
+from hurex_mj.cli.info import SCHEMA_BEGIN, SCHEMA_END, with_parameters, with_schema
 from hurex_mj.core.fields import declared
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.physics.params import TwinParams, parameter_table
@@ -14,8 +17,7 @@ from hurex_mj.sim import schema
 
 def test_scenarios_readme_holds_the_generated_schema() -> None:
     readme = (scenario_dir() / "README.md").read_text(encoding="utf-8")
-    assert with_schema(readme) == readme, ("scenarios/README.md is out of date: run "
-                                          "`hurex-mj schema --update scenarios/README.md`")
+    assert with_schema(readme) == readme, "scenarios/README.md is out of date: run `make docs`"
 
 
 def test_schema_tables_name_every_declared_key_with_its_range() -> None:
@@ -40,3 +42,11 @@ def test_the_generated_part_is_between_the_markers_only() -> None:
     assert readme.count(SCHEMA_BEGIN) == 1 and readme.count(SCHEMA_END) == 1
     before = readme.split(SCHEMA_BEGIN)[0]
     assert re.search(r"^## Shipped scenarios", before, re.M), "the hand-written part was lost"
+
+
+def test_readme_holds_the_generated_parameter_table() -> None:
+    readme = Path(__file__).resolve().parents[2] / "README.md"
+    if not readme.is_file():
+        pytest.skip("not run from a source checkout")
+    text = readme.read_text(encoding="utf-8")
+    assert with_parameters(text) == text, "README.md is out of date: run `make docs`"

@@ -238,3 +238,32 @@ def test_raw_step_without_callbacks_is_detected(nominal_twin, clean_callbacks):
     twin.reset()                                 # reset clears it
     twin.step((0.2, 0.2))
     twin.measure()
+
+
+def test_a_twin_builds_inside_another_twins_block(clean_callbacks):
+    """Compiling with a Python callback installed fails in MuJoCo (#1014): building a twin,
+    or an environment, inside another twin's block must still work."""
+    from hurex_mj.sim import env
+
+    first = hurex_mj.KneeTwin()
+    with first.callbacks():
+        second = hurex_mj.KneeTwin(shank_mass=5.0)
+        environment = env.load("nominal_sine")
+        assert mujoco.get_mjcb_act_dyn() == first._callbacks.act_dyn  # the open block kept its callbacks
+    second.step((0.2, -0.2), 0.05)
+    environment.reset()
+    assert mujoco.get_mjcb_act_dyn() is None
+
+
+def test_blocks_closing_out_of_order_restore_what_was_there(clean_callbacks):
+    a, b = hurex_mj.KneeTwin(), hurex_mj.KneeTwin()
+    outer_a, outer_b = a.callbacks(), b.callbacks()
+    outer_a.__enter__()
+    outer_b.__enter__()
+    outer_a.__exit__(None, None, None)  # a closes first
+    assert mujoco.get_mjcb_act_dyn() == b._callbacks.act_dyn
+    b.step((0.1, 0.0), 0.02)  # b still steps with its own callbacks
+    outer_b.__exit__(None, None, None)
+    assert all(get() is None for get in (mujoco.get_mjcb_act_dyn, mujoco.get_mjcb_act_gain,
+                                         mujoco.get_mjcb_act_bias, mujoco.get_mjcb_control))
+    hurex_mj.KneeTwin()  # and a later twin builds

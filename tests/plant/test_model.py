@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj.plant.model import compile_model, mass_matrix
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.model import compile_model, mass_matrix
 
 
 def _ids(model):

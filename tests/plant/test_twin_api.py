@@ -3,13 +3,11 @@
 import math
 
 import mujoco
-
 import numpy as np
 import pytest
 
 import hurex_mj
-from hurex_mj import ChannelSpec
-from hurex_mj import SensorSpec
+from hurex_mj import ChannelSpec, PhysicallyImpossibleState, SensorSpec
 from hurex_mj.tasks.trajectories import Sine
 
 
@@ -37,7 +35,7 @@ def test_unknown_parameter_is_named():
     ("valve_area_max", 0.0, "(0, 0.0001]"),
     ("valve_area_max", -1e-6, "(0, 0.0001]"),
     ("shank_mass", math.nan, "(0, 50]"),
-    ("timestep", math.inf, "(0, 0.01]"),
+    ("timestep", math.inf, "(0, 0.005]"),
 ])
 def test_bad_parameter_names_field_and_range(name, value, range_text):
     with pytest.raises(ValueError) as info:
@@ -296,3 +294,24 @@ def test_physics_named_accessors_match_the_twin():
     assert twin.physics.hip_angle() == twin.hip
     np.testing.assert_array_equal(twin.physics.pressures_pa(), twin.pressures_pa)
     np.testing.assert_allclose(twin.pressures_bar, (twin.pressures_pa - 101325.0) / 1e5, rtol=1e-12)
+
+
+@pytest.mark.parametrize("supply", [0.5, 1.0, 1.999])
+def test_the_twin_builds_at_every_allowed_supply_pressure(supply):
+    twin = hurex_mj.KneeTwin(supply_pressure_bar=supply)
+    np.testing.assert_allclose(twin.pressures_bar, [supply, supply])
+    twin.step((0.0, 0.0), 0.01)
+
+
+def test_after_an_impossible_state_the_twin_refuses_to_step_until_reset():
+    twin = hurex_mj.KneeTwin()
+    twin.data.act[twin.indices.pma_pressure[0]] = 2.0e6  # Pa abs: far above supply + margin
+    with pytest.raises(PhysicallyImpossibleState):
+        twin.step((0.0, 0.0), 0.01)
+    stopped = twin.time
+    with pytest.raises(PhysicallyImpossibleState, match="reset"):
+        twin.step((0.0, 0.0), 0.01)
+    assert twin.time == stopped
+    twin.reset()
+    twin.step((0.0, 0.0), 0.01)
+    assert twin.time == pytest.approx(0.01)

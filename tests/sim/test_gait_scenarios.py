@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.sim import build as builds
 from hurex_mj.sim import scenario as scenarios
-from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.tasks.trajectories import sample
 
 

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hurex_mj.plant import disturbances as dist
+from hurex_mj.core.resources import scenario_dir
 from hurex_mj.experiments import PAPER_SET
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.core.resources import scenario_dir
+from hurex_mj.plant import disturbances as dist
+from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import build, run_scenario
 from hurex_mj.sim.scenario import ScenarioError, load_scenario, resolve, shipped_scenarios
-from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 SHIPPED = [p.stem for p in shipped_scenarios()]
 SHORT = 0.3  # s, the fast suite's horizon

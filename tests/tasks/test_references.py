@@ -7,10 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from hurex_mj.tasks import gait
 from hurex_mj.controllers.base import ReferenceSample
-from hurex_mj.tasks.references import (REFERENCES, ChirpReference, GaitReference, SineReference, StepReference,
-                                 make_reference)
+from hurex_mj.tasks import gait
+from hurex_mj.tasks.references import (
+    REFERENCES,
+    ChirpReference,
+    GaitReference,
+    SineReference,
+    StepReference,
+    make_reference,
+)
 from hurex_mj.tasks.trajectories import Constant
 
 CASES = {

@@ -16,10 +16,10 @@ import pytest
 
 from hurex_mj import video
 from hurex_mj.cli import video as video_cli
-from hurex_mj.video import geometry, look, scene
 from hurex_mj.controllers.base import ReferenceSample
-from hurex_mj.plant.twin import KneeTwin
 from hurex_mj.core.units import PMA_REST_LENGTH_M
+from hurex_mj.plant.twin import KneeTwin
+from hurex_mj.video import geometry, look, scene
 
 SMALL = (160, 120)
 

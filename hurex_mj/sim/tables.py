@@ -1,0 +1,219 @@
+"""Readers of the scenario tables: each checks one table against the schema and builds what it sets.
+
+Used by :func:`hurex_mj.sim.scenario.parse`; every error is a :class:`ScenarioError`
+naming the key as written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from hurex_mj.controllers import CONTROLLERS, controller_options
+from hurex_mj.core.fields import Choice, FieldError, InputError, Names, declared
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.patient import PatientKnee
+from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
+from hurex_mj.sim import schema
+from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES
+
+
+class ScenarioError(InputError):
+    """A scenario file is invalid. ``source`` is the file (None for a mapping), ``key`` the
+    offending key as written (e.g. ``plant.shank_mass_kg``, None when not one key)."""
+
+    def __init__(self, message: str, *, source: Path | None = None, key: str | None = None) -> None:
+        super().__init__(f"{source}: {message}" if source is not None else message)
+        self.source = source
+        self.key = key
+        self.reason = message
+
+    def in_file(self, source: Path) -> "ScenarioError":
+        return ScenarioError(self.reason, source=source, key=self.key)
+
+
+def table(data: Mapping[str, Any], key: str, required: bool = False) -> dict[str, Any]:
+    if key not in data:
+        if required:
+            raise ScenarioError(f"[{key}] is missing; it is required", key=key)
+        return {}
+    value = data[key]
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{key} must be a table ([{key}]), got {value!r}", key=key)
+    return value
+
+
+def reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str], listing: str | None = None) -> None:
+    """Raise for the first key of `table` not in `allowed`, listing them (or `listing`) and the closest match."""
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], allowed, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}{hint}; allowed keys: {listing or ', '.join(allowed)}",
+                            key=f"{where}.{unknown[0]}")
+
+
+def read_keys(where: str, table: Mapping[str, Any], keys: Mapping[str, schema.Key]) -> dict[str, Any]:
+    """Attribute -> checked value of every key of `table` (unknown keys rejected)."""
+    reject_unknown(where, table, tuple(keys))
+    return {keys[k].attribute: keys[k].read(where, v) for k, v in table.items()}
+
+
+def tags_value(value: Any) -> tuple[str, ...]:
+    return () if value == [] else Names(tuple(schema.TAGS)).check("tags", value)
+
+
+# ---- [nominal] / [plant] ----
+
+def params_table(where: str, table: Mapping[str, Any], base: TwinParams, notes: list[str]) -> TwinParams:
+    keys = schema.param_keys()
+    key_of = {k.attribute: toml for toml, k in keys.items()}
+    old_names = schema.deprecated_param_names()
+    scales = {f"{attribute}_scale": attribute for attribute in key_of}
+    native = declared(TwinParams)
+    listing = ", ".join(keys) + ", or <field>_scale (a factor of the nominal value) for any field: " + ", ".join(scales)
+    reject_unknown(where, table, tuple(keys) + tuple(scales) + tuple(old_names), listing)
+    changes: dict[str, float] = {}
+    for given, value in table.items():
+        if given in scales:
+            attribute = scales[given]
+            if key_of[attribute] in table or attribute in table:
+                raise ScenarioError(f"{where}: give either {key_of[attribute]} or {given}, not both",
+                                    key=f"{where}.{given}")
+            factor = schema.SCALE.check(f"{where}.{given}", value)
+            changes[attribute] = float(getattr(base, attribute)) * factor
+            try:
+                native[attribute].check(attribute, changes[attribute])
+            except FieldError:
+                raise ScenarioError(f"{where}.{given} = {factor!r} gives {attribute} = {changes[attribute]:g}, "
+                                    f"outside its allowed range {native[attribute].range_text()}",
+                                    key=f"{where}.{given}") from None
+        elif given in old_names:  # 0.1 name: the value is in the field's own (SI) unit
+            if old_names[given] in table:
+                raise ScenarioError(f"{where}: give either {old_names[given]} or its deprecated name {given}, "
+                                    "not both", key=f"{where}.{given}")
+            notes.append(f"{where}.{given} is deprecated; use {where}.{old_names[given]} (in "
+                         f"{keys[old_names[given]].spec.unit})")
+            changes[given] = native[given].check(f"{where}.{given}", value)
+        else:
+            changes[keys[given].attribute] = float(keys[given].read(where, value))
+    try:
+        return base.replace(**changes)
+    except ValueError as exc:  # a cross-field check of TwinParams
+        raise ScenarioError(f"{where}: {exc}", key=f"{where}.{getattr(exc, 'field', '')}") from None
+
+
+def plant_changes(nominal: TwinParams, plant: TwinParams) -> dict[str, float]:
+    return {f.name: getattr(plant, f.name) for f in dataclasses.fields(TwinParams)
+            if getattr(plant, f.name) != getattr(nominal, f.name)}
+
+
+# ---- [reference] ----
+
+def reference_table(table: Mapping[str, Any], notes: list[str]) -> tuple[str, dict[str, Any]]:
+    kinds = tuple(REFERENCES)
+    if "kind" not in table:
+        raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds)}", key="reference.kind")
+    kind = Choice(kinds).check("reference.kind", table["kind"])
+    options = {}
+    renames = DEPRECATED_OPTIONS.get(kind, {})
+    for name, value in table.items():
+        if name == "kind":
+            continue
+        if name in renames:
+            notes.append(f"reference.{name} is deprecated; use reference.{renames[name]}")
+            if renames[name] in table:
+                raise ScenarioError(f"reference: give either {renames[name]} or its deprecated name {name}, not both")
+            name = renames[name]
+        options[name] = value
+    allowed = tuple(schema.reference_keys(kind))
+    reject_unknown(f"reference (kind {kind!r})", options, ("kind",) + allowed)
+    return kind, options
+
+
+# ---- [sensors] ----
+
+def sensors_table(table: Mapping[str, Any]) -> tuple[SensorSpec, dict[str, Any]]:
+    reject_unknown("sensors", table, tuple(schema.SENSOR_KEYS))
+    settings = {k: schema.SENSOR_KEYS[k].spec.check(f"sensors.{k}", v) for k, v in table.items()}
+    spec = SensorSpec.realistic() if settings.get("preset") == "realistic" else SensorSpec.ideal()
+    for toml, value in settings.items():
+        key = schema.SENSOR_KEYS[toml]
+        if toml == "preset":
+            continue
+        channel, attribute = key.attribute.split(".")
+        channels = ("knee", "knee_velocity", "hip", "cable_forces", "pressures_bar") if channel == "*" else (channel,)
+        for name in channels:
+            spec = _replace_channel(spec, name, **{attribute: key.to_attribute(value)})
+    return spec, settings
+
+
+def _replace_channel(spec: SensorSpec, channel: str, **changes: float) -> SensorSpec:
+    current: ChannelSpec = getattr(spec, channel)
+    return dataclasses.replace(spec, **{channel: dataclasses.replace(current, **changes)})
+
+
+# ---- [patient], [[disturbance]] ----
+
+def patient_table(data: Mapping[str, Any]) -> tuple[Any, ...]:
+    """The scenario's PatientKnee: none without a [patient] table; an empty table is the
+    default patient (every key has a default), not no patient."""
+    if "patient" not in data:
+        return ()
+    values = read_keys("patient", table(data, "patient"), schema.PATIENT_KEYS)
+    spastic = {k: values.pop(f"{k}") for k in ("gain", "threshold") if k in values}
+    spasticity = None
+    if spastic.get("gain", 0.0) > 0.0:
+        spasticity = schema.DISTURBANCE_CLASSES["spasticity"](**spastic)
+    try:
+        return (PatientKnee(**values, spasticity=spasticity),)
+    except FieldError as exc:
+        raise ScenarioError(f"patient: {exc}", key=f"patient.{exc.field}") from None
+
+
+def disturbance_tables(entries: Any) -> tuple[Any, ...]:
+    if isinstance(entries, dict):
+        entries = [entries]
+    if not isinstance(entries, list):
+        raise ScenarioError(f"disturbance must be an array of tables ([[disturbance]]), got {entries!r}",
+                            key="disturbance")
+    return tuple(_disturbance(f"disturbance[{k}]", entry) for k, entry in enumerate(entries))
+
+
+def _disturbance(where: str, entry: Any) -> Any:
+    if not isinstance(entry, dict):
+        raise ScenarioError(f"{where} must be a table, got {entry!r}", key=where)
+    kinds = tuple(schema.DISTURBANCE_CLASSES)
+    if "kind" not in entry:
+        raise ScenarioError(f"{where}.kind is missing; allowed values: {', '.join(kinds)}", key=f"{where}.kind")
+    kind = Choice(kinds).check(f"{where}.kind", entry["kind"])
+    keys = schema.disturbance_keys(kind)
+    values = read_keys(f"{where} (kind {kind!r})", {k: v for k, v in entry.items() if k != "kind"}, keys)
+    for key in keys.values():
+        if key.required and key.attribute not in values:
+            raise ScenarioError(f"{where}.{key.toml} is missing; it is required for kind {kind!r} "
+                                f"(range {key.spec.range_text()})", key=f"{where}.{key.toml}")
+    try:
+        return schema.DISTURBANCE_CLASSES[kind](**values)
+    except FieldError as exc:
+        raise ScenarioError(f"{where}: {exc}", key=f"{where}.{exc.field}") from None
+
+
+# ---- [controller] ----
+
+def controller_table(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    controllers = tuple(CONTROLLERS)
+    common = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    specific = {k: v for k, v in table.items() if isinstance(v, dict)}
+    reject_unknown("controller", specific, controllers)
+    merged = {}
+    for name in controllers:
+        allowed = tuple(controller_options(name))
+        reject_unknown(f"controller (common to every controller, checked for {name})", common, allowed)
+        reject_unknown(f"controller.{name}", specific.get(name, {}), allowed)
+        merged[name] = {**common, **specific.get(name, {})}
+    return merged
+
+
