@@ -357,3 +357,33 @@ def test_main_reports_bad_options(gl, tmp_path, capsys, clean_callbacks):
     assert "unsupported video extension" in capsys.readouterr().err
     assert video_cli.main(["no_such_scenario", "--out", str(tmp_path / "x.mp4")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_an_interrupted_video_leaves_the_earlier_file_and_a_partial_one(gl, tmp_path, monkeypatch):
+    """Ctrl-C while rendering over an existing file: the file is the earlier one, byte for
+    byte, and what was rendered is kept under a name that says it is partial."""
+    import hurex_mj.sim.runner
+
+    out = tmp_path / "clip.gif"
+    out.write_bytes(b"the earlier video")
+    real_run = hurex_mj.sim.runner.run
+
+    def interrupted(twin, controller, *args, on_tick=None, **kwargs):
+        def tick(tw, ref):
+            on_tick(tw, ref)
+            if tw.time >= 0.2:
+                raise KeyboardInterrupt
+        return real_run(twin, controller, *args, on_tick=tick, **kwargs)
+
+    monkeypatch.setattr(hurex_mj.sim.runner, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        video.record_scenario("nominal_sine", "pid", out, duration=0.5, size=(64, 48), fps=10.0)
+    assert out.read_bytes() == b"the earlier video"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.gif", "clip_partial.gif"]
+
+
+def test_a_video_out_that_is_a_folder_is_a_user_error(tmp_path):
+    from hurex_mj.core.fields import InputError
+
+    with pytest.raises(InputError, match="is a folder"):
+        video.record_scenario("nominal_sine", "pid", tmp_path, duration=0.1)
