@@ -15,6 +15,8 @@ the declared fields of :class:`FeedbackGains` (and of :class:`FeedforwardSetting
 
 from __future__ import annotations
 
+import dataclasses
+
 from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.controllers.feedforward import FeedforwardPID, FeedforwardSettings
 from hurex_mj.controllers.gains import DEFAULTS, FeedbackGains
@@ -28,6 +30,11 @@ CONTROLLERS = {"pid": ImpedancePID, "ff_pid": FeedforwardPID}
 def controller_specs(name: str) -> dict[str, Spec]:
     """Option name -> declaration of every option controller `name` accepts."""
     return _lookup(name).option_specs()
+
+
+def controller_fields(name: str) -> dict[str, dataclasses.Field]:
+    """Option name -> the declared dataclass field (default, spec, meaning) of controller `name`."""
+    return _lookup(name).option_fields()
 
 
 def controller_options(name: str) -> list[str]:
@@ -57,5 +64,5 @@ def make_controller(name: str, nominal: TwinParams | None = None, **options) -> 
     return cls(nominal, **options)
 
 
-__all__ = ["CONTROLLERS", "make_controller", "controller_options", "controller_specs", "ImpedancePID",
+__all__ = ["CONTROLLERS", "make_controller", "controller_options", "controller_specs", "controller_fields", "ImpedancePID",
            "FeedforwardPID", "FeedbackGains", "FeedforwardSettings", "Controller", "ReferenceSample", "DEFAULTS"]

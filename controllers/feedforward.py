@@ -48,7 +48,7 @@ from dataclasses import dataclass
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.gains import FeedbackGains
 from hurex_mj.controllers.impedance_pid import ImpedancePID, split_torque_rate
-from hurex_mj.core.fields import Field, FieldError, Flag, Spec, check_declared, declare, declared
+from hurex_mj.core.fields import Field, FieldError, Flag, check_declared, declare, declared
 from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
@@ -73,9 +73,9 @@ class FeedforwardPID(ImpedancePID):
     name = "ff_pid"
 
     @classmethod
-    def option_specs(cls) -> dict[str, Spec]:
+    def option_fields(cls) -> dict[str, dataclasses.Field]:
         """Every option: the feedback gains and the feed-forward settings."""
-        return {**super().option_specs(), **declared(FeedforwardSettings)}
+        return {**super().option_fields(), **{f.name: f for f in dataclasses.fields(FeedforwardSettings)}}
 
     def __init__(self, nominal: TwinParams | None = None, gains: FeedbackGains | None = None, *,
                  settings: FeedforwardSettings | None = None, **changes: object) -> None:

@@ -24,11 +24,10 @@ from __future__ import annotations
 import cmath
 import math
 
-from hurex_mj.core.fields import check_number
+from hurex_mj.core.fields import Field
 
-
-def _positive(name: str, value: float) -> float:
-    return check_number(name, value, 0.0, math.inf, low_open=True)
+#: A positive number (bandwidths, damping ratios, time constants).
+_POSITIVE = Field("", 0.0, math.inf, low_open=True)
 
 
 class LowPass:
@@ -40,8 +39,8 @@ class LowPass:
     """
 
     def __init__(self, time_constant: float, sample_time: float, initial: float | None = 0.0) -> None:
-        self.time_constant = _positive("time_constant", time_constant)
-        self.sample_time = _positive("sample_time", sample_time)
+        self.time_constant = _POSITIVE.check("time_constant", time_constant)
+        self.sample_time = _POSITIVE.check("sample_time", sample_time)
         self.gain = 1.0 - math.exp(-self.sample_time / self.time_constant)
         self.initial = initial
         self.reset()
@@ -63,7 +62,7 @@ class FilteredDifference:
     """
 
     def __init__(self, time_constant: float, sample_time: float) -> None:
-        self.sample_time = _positive("sample_time", sample_time)
+        self.sample_time = _POSITIVE.check("sample_time", sample_time)
         self._filter = LowPass(time_constant, sample_time, initial=0.0)
         self.reset()
 
@@ -87,8 +86,8 @@ def tracking_gains(bandwidth: float, damping: float, sample_time: float) -> tupl
     M = [[1 - alpha, (1 - alpha) T], [-beta / T, 1 - beta]], whose characteristic
     polynomial is z^2 - (2 - alpha - beta) z + (1 - alpha).
     """
-    _positive("bandwidth", bandwidth)
-    _positive("damping", damping)
+    _POSITIVE.check("bandwidth", bandwidth)
+    _POSITIVE.check("damping", damping)
     root = cmath.sqrt(damping * damping - 1.0)
     s1, s2 = bandwidth * (-damping + root), bandwidth * (-damping - root)
     pole_sum = (cmath.exp(s1 * sample_time) + cmath.exp(s2 * sample_time)).real
@@ -114,9 +113,9 @@ class TrackingFilter:
 
     def __init__(self, bandwidth: float, sample_time: float, damping: float = 1.0,
                  initial_velocity: float = 0.0) -> None:
-        self.sample_time = _positive("sample_time", sample_time)
-        self.bandwidth = _positive("bandwidth", bandwidth)
-        self.damping = _positive("damping", damping)
+        self.sample_time = _POSITIVE.check("sample_time", sample_time)
+        self.bandwidth = _POSITIVE.check("bandwidth", bandwidth)
+        self.damping = _POSITIVE.check("damping", damping)
         self.alpha, self.beta = tracking_gains(bandwidth, damping, self.sample_time)
         self.initial_velocity = float(initial_velocity)
         self.reset()

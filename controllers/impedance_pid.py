@@ -58,7 +58,7 @@ from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
 from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names
 from hurex_mj.controllers.pid import PID
-from hurex_mj.core.fields import Spec, declared
+from hurex_mj.core.fields import Spec
 from hurex_mj.physics.params import TwinParams
 
 
@@ -94,9 +94,15 @@ class ImpedancePID:
     name = "pid"
 
     @classmethod
+    def option_fields(cls) -> dict[str, dataclasses.Field]:
+        """Every option this controller takes (name -> its declared dataclass field, with
+        default, spec and meaning): the feedback gains."""
+        return {f.name: f for f in dataclasses.fields(FeedbackGains)}
+
+    @classmethod
     def option_specs(cls) -> dict[str, Spec]:
-        """Every option this controller takes (name -> declaration): the feedback gains."""
-        return declared(FeedbackGains)
+        """Every option this controller takes (name -> declaration)."""
+        return {name: f.metadata["spec"] for name, f in cls.option_fields().items()}
 
     def __init__(self, nominal: TwinParams | None = None, gains: FeedbackGains | None = None,
                  **gain_changes: object) -> None:

@@ -5,7 +5,7 @@
 
   Units: SI and radians throughout. Values written here are the nominal ones; the
   Python model builder (hurex_mj/plant/model.py) overwrites the parametrised ones (masses,
-  lengths, friction, limits, pulley radius, timestep) from hurex_mj.params.TwinParams.
+  lengths, friction, limits, pulley radius, timestep) from hurex_mj.physics.params.TwinParams.
   Sources and derivations: README.md beside this file.
 
   Angle convention (paper eq 1, G sin(theta_k + theta_h)): both hinges turn about +y, so

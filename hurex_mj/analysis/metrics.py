@@ -1,4 +1,4 @@
-"""Run metrics: pure functions of a :class:`hurex_mj.sim.runner.RunLog`.
+"""Run metrics: pure functions of a :class:`hurex_mj.sim.runlog.RunLog`.
 
 Conventions (stated once, used everywhere):
 

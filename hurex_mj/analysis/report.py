@@ -3,7 +3,7 @@ paper") with its saturation statements, figures, videos, parameters, scenarios, 
 
 :func:`write_report` renders everything from the run records (the dicts of
 :func:`hurex_mj.analysis.metrics.compute_metrics`, plus `set` and the video fields of
-:func:`hurex_mj.experiments.pipeline.execute`) and the loaded scenarios; figure and video links
+:func:`hurex_mj.experiments.runs.execute`) and the loaded scenarios; figure and video links
 are relative to the report, so the output folder can be moved or published as is.
 """
 

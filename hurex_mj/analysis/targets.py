@@ -13,9 +13,10 @@ from typing import Any, Mapping, Sequence
 
 from hurex_mj.analysis.records import index_runs
 from hurex_mj.sim.scenario import tagged
+from hurex_mj.sim.schema import DEFAULT_CONTROLLERS
 
-#: The controllers the paper compares.
-PAPER_CONTROLLERS = ("pid", "ff_pid")
+#: The controllers the paper compares (the scenarios' default ones).
+PAPER_CONTROLLERS = DEFAULT_CONTROLLERS
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,12 @@ def evaluate_targets(records: Sequence[dict[str, Any]], roles: Mapping[str, str 
     """The issue's targets, checked against the records of the scenarios in `roles`
     (name -> role tag; default: the shipped paper set, :func:`paper_roles`); records of
     other scenarios, e.g. the extended set, are ignored; missing runs give passed=None."""
-    roles = dict(paper_roles() if roles is None else roles)
+    if roles is None:
+        roles = paper_roles()
+    elif not isinstance(roles, Mapping):  # 0.1: a list of scenario names, their roles from the tags
+        shipped = paper_roles()
+        roles = {name: shipped.get(name) for name in roles}
+    roles = dict(roles)
     names = list(roles)
     records = [r for r in records if r["scenario"] in names]
     by = index_runs(records)

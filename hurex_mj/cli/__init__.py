@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 from typing import Sequence
@@ -14,6 +15,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Headless rendering: MuJoCo picks its OpenGL backend when it is first imported, so
     # the variable is set here, the one place, before the command tree imports MuJoCo.
     os.environ.setdefault("MUJOCO_GL", "egl")
+    if importlib.util.find_spec("hurex_mj.controllers") is None:  # a source checkout that is not installed
+        print("hurex-mj: error: hurex_mj.controllers is not found: this hurex_mj is a source checkout that is not "
+              "installed; install it (`pip install -e .`, or `make install`), or run from another folder",
+              file=sys.stderr)
+        return EXIT_FAILED
     from hurex_mj.cli.app import run_command  # deferred until MUJOCO_GL is set (see above)
 
     return run_command(sys.argv[1:] if argv is None else argv)

@@ -24,6 +24,7 @@ import argparse
 import sys
 import time
 import traceback
+import warnings
 from typing import Sequence
 
 from hurex_mj.cli import bench, demo, info, paper, run, video
@@ -60,6 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning (a deprecated scenario key, a video fallback) as one line on stderr."""
+    print(f"{PROG}: warning: {message}", file=sys.stderr)
+
+
 def run_command(argv: Sequence[str]) -> int:
     """Parse `argv` and run its subcommand; returns the exit status."""
     argv = list(argv)
@@ -67,7 +73,9 @@ def run_command(argv: Sequence[str]) -> int:
     args.argv = argv
     tic = time.perf_counter()
     try:
-        status = COMMANDS[args.command].handler(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            status = COMMANDS[args.command].handler(args)
     except PhysicallyImpossibleState as exc:
         print(f"{PROG}: physically impossible state: {exc}", file=sys.stderr)
         return EXIT_IMPOSSIBLE

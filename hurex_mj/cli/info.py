@@ -55,8 +55,6 @@ def scenarios(args: argparse.Namespace) -> int:
     if args.files:
         for spec in args.files:
             scenario = load_scenario(spec)
-            for note in scenario.deprecations:
-                print(f"{scenario.source}: deprecated: {note}")
             print(f"{scenario.source}: ok ({scenario.name}: {scenario.description})")
         return EXIT_OK
     for path in shipped_scenarios():

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
+from tqdm import tqdm
+
 ProgressCallback = Callable[[float], None]
 
 
@@ -15,8 +17,6 @@ def progress_bar(label: str, stream=None) -> ProgressCallback | None:
     stream = sys.stderr if stream is None else stream
     if not stream.isatty():
         return None
-    from tqdm import tqdm
-
     bar = tqdm(total=1000, desc=label, file=stream, leave=False, bar_format="{desc} {percentage:5.1f} % |{bar}| {elapsed}")
 
     def show(fraction: float) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from hurex_mj.analysis.plots import plot_comparison
 from hurex_mj.analysis.records import controller_label
-from hurex_mj.cli.common import EXIT_OK, PROG, Command, field_type
+from hurex_mj.cli.common import EXIT_OK, Command, field_type
 from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.files import writable_folder
 from hurex_mj.experiments.runs import execute
@@ -29,8 +29,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def handle(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     writable_folder(args.out, "--out")  # before anything runs
-    for note in scenario.deprecations:
-        print(f"{PROG}: warning: {scenario.source}: {note}", file=sys.stderr)
     controllers = [args.controller] if args.controller else list(scenario.run.controllers)
     records = []
     for name in controllers:

@@ -10,13 +10,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
 
-from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_OK, Command
+from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_OK, Command, field_type
 from hurex_mj.cli.progress import progress_bar
+from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.bench import benchmark_render, benchmark_text
-from hurex_mj.video.options import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_QUALITY, DEFAULT_SIZE, MAX_FPS, parse_size
+from hurex_mj.video.options import (
+    DEFAULT_CAMERA,
+    DEFAULT_FPS,
+    DEFAULT_QUALITY,
+    DEFAULT_SIZE,
+    FPS,
+    MAX_GIF_FPS,
+    parse_size,
+)
 from hurex_mj.video.recorder import record_scenario
 from hurex_mj.video.scene import QUALITIES, gl_available
 
@@ -30,8 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `hurex-mj scenarios`) or path to a .toml file")
     parser.add_argument("--controller", help="controller name (default: the scenario's first controller)")
     parser.add_argument("--out", help="output file (default: <scenario>_<controller>.mp4 in the current directory)")
-    parser.add_argument("--fps", type=float, default=DEFAULT_FPS,
-                        help=f"frames per second, (0, {MAX_FPS:g}] (default {DEFAULT_FPS:g})")
+    parser.add_argument("--fps", type=field_type(FPS, "a number of frames per second"), default=DEFAULT_FPS,
+                        help=f"frames per second, {FPS.range_text(with_unit=False)} (default {DEFAULT_FPS:g}; "
+                             f"GIF at most {MAX_GIF_FPS:g})")
     parser.add_argument("--camera", default=DEFAULT_CAMERA,
                         help="camera: side, three_quarter, knee_closeup (the scene's), device_side, device_closeup "
                              f"(mirrored views from the device's side: pulley and cables in front); default "
@@ -39,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", type=str,
                         help="WIDTHxHEIGHT in pixels, up to 1280x720, even for MP4 "
                              f"(default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]})")
-    parser.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's run length)")
+    parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
+                        help=f"simulated seconds, {DURATION.range_text()} (default: the scenario's run length)")
     parser.add_argument("--quality", choices=QUALITIES, default=DEFAULT_QUALITY,
                         help="fast: no shadows/reflections/MSAA (default); high: the scene's settings")
     parser.add_argument("--benchmark", action="store_true",
@@ -76,7 +87,7 @@ def handle(args: argparse.Namespace) -> int:
         info = record_scenario(args.scenario, args.controller, args.out, duration=args.duration, fps=args.fps,
                                camera=args.camera, size=size, quality=args.quality,
                                progress=progress_bar("rendering"))
-    except (ValueError, FileNotFoundError) as exc:
+    except (InputError, FileNotFoundError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except PhysicallyImpossibleState as exc:
@@ -87,14 +98,3 @@ def handle(args: argparse.Namespace) -> int:
 
 
 COMMAND = Command("render a video of a run", add_arguments, handle)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``hurex-mj video ARGS`` on a parser of its own; the exit status."""
-    parser = argparse.ArgumentParser(prog=PROG, description=DESCRIPTION)
-    add_arguments(parser)
-    return handle(parser.parse_args(list(argv) if argv is not None else None))
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -37,7 +37,7 @@ class InputError(ValueError):
 
 class FieldError(InputError):
     """A value outside what its declaration allows. ``field`` is the name as the user wrote
-    it (e.g. ``plant.shank_mass``), ``value`` the value given, ``allowed`` the allowed set."""
+    it (e.g. ``plant.shank_mass_kg``), ``value`` the value given, ``allowed`` the allowed set."""
 
     def __init__(self, field: str, value: Any, allowed: str, message: str) -> None:
         super().__init__(message)
@@ -63,7 +63,8 @@ def range_text(low: float, high: float, unit: str = "", *, low_open: bool = Fals
 @dataclass(frozen=True)
 class Field:
     """A number in `unit` within [low, high] (open ends when flagged; whole numbers with
-    `integer`). `source` says where the range or the default comes from."""
+    `integer`; `inf` itself allowed with `infinite`, e.g. "never" for an end time).
+    `source` says where the range or the default comes from."""
 
     unit: str = ""
     low: float = -math.inf
@@ -72,12 +73,14 @@ class Field:
     low_open: bool = False
     high_open: bool = False
     integer: bool = False
+    infinite: bool = False
 
     def range_text(self, with_unit: bool = True) -> str:
         unit = self.unit if with_unit else ""
         if self.integer and math.isfinite(self.low) and math.isfinite(self.high):
             return f"[{int(self.low)}, {int(self.high)}]" + (f" {unit}" if unit else "")
-        return range_text(self.low, self.high, unit, low_open=self.low_open, high_open=self.high_open)
+        text = range_text(self.low, self.high, unit, low_open=self.low_open, high_open=self.high_open)
+        return text.replace("inf)", "inf]") if self.infinite and self.high == math.inf else text
 
     def check(self, name: str, value: Any) -> float | int:
         """`value` (a float, or an int with `integer`) if allowed, else FieldError."""
@@ -93,7 +96,8 @@ class Field:
             number = int(value) if self.integer else float(value)
         except OverflowError:  # an integer beyond any float
             number = math.inf
-        if (not isinstance(number, int) and not math.isfinite(number)) or too_low or too_high:
+        infinite_ok = self.infinite and number == math.inf == self.high
+        if (not isinstance(number, int) and not math.isfinite(number) and not infinite_ok) or too_low or too_high:
             raise FieldError(name, value, allowed,
                              f"{name} = {_shown(value)}{shown_unit} is outside the allowed range {allowed}")
         return number

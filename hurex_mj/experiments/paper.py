@@ -125,11 +125,8 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     if stream is STDERR:  # looked up now: sys.stderr may have been replaced since import
         stream = sys.stderr
     names = select_scenarios(sets, scenarios)
-    loaded = [load_scenario(name) for name in names]
+    loaded = [load_scenario(name) for name in names]  # a 0.1 key warns here, once (DeprecatedKeyWarning)
     _reject_name_clashes(loaded)
-    for scenario in loaded:
-        for note in scenario.deprecations:
-            _say(stream, f"warning: {scenario.source}: {note}")
     set_names = {s.name: s.set_name for s in loaded}
     loaded = ([s for s in loaded if set_names[s.name] == "paper"]
               + [s for s in loaded if set_names[s.name] != "paper"])  # the paper set first

@@ -78,7 +78,7 @@ class ConstantTorque:
 
     torque_nm: float = declare(None, _TORQUE, "torque, + = flexion")
     start: float = declare(0.0, _START, "start time")
-    stop: float = declare(math.inf, Field("s", 0.0, math.inf, "after start", low_open=True, high_open=False),
+    stop: float = declare(math.inf, Field("s", 0.0, math.inf, "after start", low_open=True, infinite=True),
                           "end time (inf = never)")
 
     def __post_init__(self) -> None:

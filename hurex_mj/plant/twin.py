@@ -65,29 +65,38 @@ class PhysicallyImpossibleState(RuntimeError):
     """
 
     def __init__(self, message: str, *, time: float | None = None, scenario: str | None = None,
-                 controller: str | None = None, partial_output: str | None = None, reason: str | None = None) -> None:
+                 controller: str | None = None, partial_output: str | None = None, reason: str | None = None,
+                 partial_what: str = "video") -> None:
         super().__init__(message)
         self.time = time
         self.scenario = scenario
         self.controller = controller
         self.partial_output = partial_output
         self.reason = reason if reason is not None else message
+        self._what = partial_what
+
+    def _with(self, **changes) -> "PhysicallyImpossibleState":
+        """A copy with some fields changed, its message built from the fields."""
+        fields = {"time": self.time, "scenario": self.scenario, "controller": self.controller,
+                  "partial_output": self.partial_output, "reason": self.reason, "partial_what": self._what,
+                  **changes}
+        message = fields["reason"]
+        if fields["scenario"] is not None:
+            message = (f"scenario {fields['scenario']!r}, controller {fields['controller']!r}, "
+                       f"t = {fields['time']:.3f} s: {message}")
+        if "partial_output" in changes:
+            what = fields["partial_what"]
+            message += (f" (the {what} up to that moment is in {fields['partial_output']})" if fields["partial_output"]
+                        else f" (no {what} frame was kept)")
+        return PhysicallyImpossibleState(message, **fields)
 
     def during(self, scenario: str, controller: str, time: float) -> "PhysicallyImpossibleState":
         """The same state, named with the scenario, the controller and the time."""
-        return PhysicallyImpossibleState(f"scenario {scenario!r}, controller {controller!r}, t = {time:.3f} s: "
-                                         f"{self.reason}", time=time, scenario=scenario, controller=controller,
-                                         reason=self.reason)
+        return self._with(scenario=scenario, controller=controller, time=time)
 
     def kept(self, partial_output: str | None, what: str = "video") -> "PhysicallyImpossibleState":
         """The same state, saying where the partial `what` up to it is (None: none was kept)."""
-        where = (f" (the {what} up to that moment is in {partial_output})" if partial_output
-                 else f" (no {what} frame was kept)")
-        context = (f"scenario {self.scenario!r}, controller {self.controller!r}, t = {self.time:.3f} s: "
-                   if self.scenario is not None else "")
-        return PhysicallyImpossibleState(context + self.reason + where, time=self.time, scenario=self.scenario,
-                                         controller=self.controller, partial_output=partial_output,
-                                         reason=self.reason)
+        return self._with(partial_output=partial_output, partial_what=what)
 
 
 class KneeTwin:
@@ -134,13 +143,13 @@ class KneeTwin:
         p = self.params
         if pressures_bar is None:
             pressures_bar = (min(DEFAULT_PRESSURE_BAR, p.supply_pressure_bar),) * 2
-        _check_range("knee", knee, -p.knee_limit, p.knee_limit, "rad")
-        _check_range("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
+        check_number("knee", knee, -p.knee_limit, p.knee_limit, "rad")
+        check_number("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
         pressures = tuple(pressures_bar)
         if len(pressures) != 2:
             raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
-            _check_range(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
+            check_number(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
         mujoco.mj_resetData(self.model, self.data)
         self._impossible = None
         idx = self.indices
@@ -345,7 +354,3 @@ class KneeTwin:
     def _warnings(self) -> dict[str, int]:
         numbers = self.data.warning.number
         return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n}
-
-
-def _check_range(name: str, value: float, low: float, high: float, unit: str) -> None:
-    check_number(name, value, low, high, unit)

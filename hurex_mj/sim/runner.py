@@ -37,14 +37,15 @@ def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float =
 
 
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
-        initial_mean_force: float = DEFAULT_MEAN_FORCE_N,
+        initial_mean_force: float | None = None,
         progress: Callable[[float], None] | None = None,
         on_tick: Callable[[KneeTwin, ReferenceSample], None] | None = None) -> RunLog:
     """Run `controller` on `twin` tracking `reference` for `duration` s from rest on the reference.
 
     `initial_mean_force` (N) is the mean cable tension of the initial static state (the
     plant's, chosen by the caller: a scenario sets it from its [run] table or its
-    controllers' co-contraction; the runner never asks the controller).
+    controllers' co-contraction; the runner never asks the controller; None:
+    :data:`~hurex_mj.physics.statics.DEFAULT_MEAN_FORCE_N`).
     `progress`, if given, is called with the fraction done about every 1 % of the run.
     `on_tick`, the run's observer (the video recorder is one), is called at every tick
     (including the final state) with the twin and the reference sample, after the tick's
@@ -56,7 +57,8 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     if n_ticks < 1:
         raise FieldError("duration", duration, f"[{ts:g}, inf) s",
                          f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
-    measurement = reset_on_reference(twin, reference, initial_mean_force)
+    measurement = reset_on_reference(twin, reference,
+                                     DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force)
     controller.reset()
     rows: dict[str, list] = {f.name: [] for f in fields(RunLog)}
     report_every = max(1, n_ticks // 100)

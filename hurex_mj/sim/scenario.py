@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -34,13 +35,16 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
-TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "reference", "nominal", "plant", "sensors", "valves",
+TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "order", "reference", "nominal", "plant", "sensors", "valves",
                   "patient", "disturbance", "run", "controller")
 
 
-def _error(exc: FieldError, where: str = "") -> ScenarioError:
-    key = exc.field
-    return ScenarioError(f"{where}: {exc}" if where else str(exc), key=key)
+class DeprecatedKeyWarning(FutureWarning):
+    """A scenario file uses a 0.1 key name (still read, until 0.3); shown by default."""
+
+
+def _error(exc: FieldError) -> ScenarioError:
+    return ScenarioError(str(exc), key=exc.field)
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,7 @@ class Scenario:
     text: str = ""
     tags: tuple[str, ...] = ()
     deprecations: tuple[str, ...] = ()
+    order: int = schema.DEFAULT_ORDER
 
     def options_for(self, controller: str) -> dict[str, Any]:
         """Controller options: the [controller] table's common keys, then [controller.<name>]."""
@@ -93,11 +98,11 @@ def shipped_scenarios() -> list[Path]:
 
 def tagged(tag: str) -> list[Scenario]:
     """The shipped scenarios carrying `tag` (as dm_control's ``suite.TAGS``), in role order
-    (:data:`schema.ROLES`), then by name."""
+    (:data:`schema.ROLES`), then by their `order` key, then by name."""
     Choice(tuple(schema.TAGS)).check("tag", tag)
     found = [s for s in (load_scenario(p, check_components=False) for p in shipped_scenarios()) if tag in s.tags]
     rank = {role: k for k, role in enumerate(schema.ROLES)}
-    return sorted(found, key=lambda s: (rank.get(s.role, len(rank)), s.name))
+    return sorted(found, key=lambda s: (rank.get(s.role, len(rank)), s.order, s.name))
 
 
 def resolve(spec: str | Path) -> Path:
@@ -140,6 +145,8 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
             check_buildable(scenario)
     except ScenarioError as exc:
         raise exc.in_file(path) from None
+    for note in scenario.deprecations:
+        warnings.warn(f"{path}: {note}", DeprecatedKeyWarning, stacklevel=2)
     return scenario
 
 
@@ -159,6 +166,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
             description=Text().check("description", data.get("description", "")),
             figure=Text().check("figure", data.get("figure", "")),
             tags=tables.tags_value(data.get("tags", [])),
+            order=schema.ORDER.check("order", data.get("order", schema.DEFAULT_ORDER)),
             reference_kind=kind, reference_options=options, nominal=nominal, plant=plant,
             plant_changes=tables.plant_changes(nominal, plant), sensors=sensors, sensor_settings=sensor_settings,
             valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area", (0.0, 0.0)),
@@ -231,5 +239,5 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["Scenario", "ScenarioError", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
+__all__ = ["Scenario", "ScenarioError", "DeprecatedKeyWarning", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
            "load_scenario", "parse", "tagged", "make_reference", "make_controller", "check_buildable"]

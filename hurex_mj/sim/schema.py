@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from hurex_mj.controllers import CONTROLLERS, FeedbackGains, FeedforwardSettings, controller_specs
+from hurex_mj.controllers import CONTROLLERS, controller_fields
 from hurex_mj.core import units
 from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declared, defaults, format_default, spec_table
 from hurex_mj.physics.params import TwinParams
@@ -50,12 +50,17 @@ TAGS: dict[str, str] = {
 }
 #: The tags that give a paper-set scenario its role in the targets, in report order.
 ROLES = ("nominal", "noise", "robustness", "disturbance")
+#: A scenario's place in its set's tables: by role, then by this, then by name.
+ORDER = Field("", 0, 1000, "ties by name", integer=True)
+DEFAULT_ORDER = 500
 #: [plant] / [nominal] factor of the nominal value.
 SCALE = Field("x nominal", 0.0, 10.0, "chosen: up to ten times the nominal value", low_open=True)
 #: [run] duration_s: at least one 10 ms controller tick, an hour at most.
 DURATION = Field("s", 0.01, units.LONGEST_RUN_S, "at least one 10 ms controller tick; at most the longest run")
 SEED = Field("", 0, 2 ** 32 - 1, "numpy.random.Generator seeds", integer=True)
 DEFAULT_DURATION_S = 60.0
+#: The controllers a scenario runs when its [run] table names none: the paper's two.
+DEFAULT_CONTROLLERS = ("pid", "ff_pid")
 
 
 @dataclass(frozen=True)
@@ -160,7 +165,7 @@ class RunSettings:
 
     duration_s: float | None = None
     seed: int = 0
-    controllers: tuple[str, ...] = ("pid", "ff_pid")
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     initial_mean_force_n: float | None = None
 
 
@@ -170,7 +175,7 @@ def run_keys() -> dict[str, Key]:
         Key("duration_s", "duration_s", DURATION, None, "run length (default: the reference's duration, else "
             f"{DEFAULT_DURATION_S:g} s); `--duration` on the command line overrides it"),
         Key("seed", "seed", SEED, 0, "sensor-noise seed (the same for every controller)"),
-        Key("controllers", "controllers", Names(names), tuple(c for c in ("pid", "ff_pid") if c in names),
+        Key("controllers", "controllers", Names(names), tuple(c for c in DEFAULT_CONTROLLERS if c in names),
             "controllers `hurex-mj run` uses when `--controller` is not given"),
         Key("initial_mean_force_n", "initial_mean_force_n", MEAN_FORCE, None,
             "mean cable tension of the initial rest state (default: the controllers' `cocontraction_force`)"),
@@ -218,6 +223,7 @@ def schema_markdown() -> str:
         ("description", Text(), "", "one line, shown by `hurex-mj scenarios` and in REPORT.md"),
         ("figure", Text(), "", "what it reproduces (e.g. \"Figs 6-7\")"),
         ("tags", Names(tuple(TAGS)), (), "; ".join(f"`{t}`: {m}" for t, m in TAGS.items())),
+        ("order", ORDER, DEFAULT_ORDER, "place in its set's tables and runs, after the role (lower first)"),
     ]), "Tables: `[reference]` (required), `[nominal]`, `[plant]`, `[sensors]`, `[valves]`, `[patient]`, "
         "`[[disturbance]]`, `[run]`, `[controller]`, below."]
     rows = ["| kind | options (unit, allowed; default) |", "|---|---|"]
@@ -246,10 +252,9 @@ def schema_markdown() -> str:
     sections += ["### `[run]`", spec_table(_key_rows(run_keys()))]
     rows = []
     for name in CONTROLLERS:
-        for option, spec in controller_specs(name).items():
+        for option, declaration in controller_fields(name).items():
             if not any(r[0] == option for r in rows):
-                declaration = _controller_field(option)
-                rows.append((option, spec, declaration.default, declaration.metadata.get("doc", "")))
+                rows.append((option, declaration.metadata["spec"], declaration.default, declaration.metadata.get("doc", "")))
     sections += ["### `[controller]`", "Plain keys are options of every controller; a sub-table "
                  "`[controller.pid]` or `[controller.ff_pid]` holds options of one (they win over the plain keys). "
                  "The keys are the controllers' option names (`hurex_mj.controllers.controller_options`), "
@@ -257,15 +262,7 @@ def schema_markdown() -> str:
     return "\n\n".join(sections) + "\n"
 
 
-def _controller_field(option: str) -> Any:
-    """The dataclass field that declares a controller option."""
-    for cls in (FeedbackGains, FeedforwardSettings):
-        if option in cls.__dataclass_fields__:
-            return cls.__dataclass_fields__[option]
-    raise KeyError(option)
-
-
-__all__ = ["Key", "SUFFIXES", "NAME", "TAGS", "ROLES", "SCALE", "DURATION", "SEED", "SENSOR_KEYS", "VALVE_KEYS",
+__all__ = ["Key", "SUFFIXES", "NAME", "TAGS", "ROLES", "ORDER", "DEFAULT_ORDER", "SCALE", "DURATION", "SEED", "SENSOR_KEYS", "VALVE_KEYS",
            "PATIENT_KEYS", "DISTURBANCE_CLASSES", "RunSettings", "run_keys", "param_keys", "reference_keys",
            "disturbance_keys", "deprecated_param_names", "schema_markdown", "key_for", "keys_of",
            "DEFAULT_DURATION_S"]

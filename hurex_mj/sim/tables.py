@@ -17,7 +17,7 @@ from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
 from hurex_mj.sim import schema
-from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES
+from hurex_mj.tasks.references import REFERENCES, renamed_options
 
 
 class ScenarioError(InputError):
@@ -45,11 +45,14 @@ def table(data: Mapping[str, Any], key: str, required: bool = False) -> dict[str
     return value
 
 
-def reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str], listing: str | None = None) -> None:
-    """Raise for the first key of `table` not in `allowed`, listing them (or `listing`) and the closest match."""
+def reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str], listing: str | None = None,
+                   suggest: Sequence[str] | None = None) -> None:
+    """Raise for the first key of `table` not in `allowed`, listing them (or `listing`) and
+    the closest match among `suggest` (default: `allowed`; deprecated names are allowed but
+    never suggested)."""
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        close = difflib.get_close_matches(unknown[0], allowed, n=1)
+        close = difflib.get_close_matches(unknown[0], suggest if suggest is not None else allowed, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ScenarioError(f"{where}: unknown key {unknown[0]!r}{hint}; allowed keys: {listing or ', '.join(allowed)}",
                             key=f"{where}.{unknown[0]}")
@@ -74,14 +77,15 @@ def params_table(where: str, table: Mapping[str, Any], base: TwinParams, notes: 
     scales = {f"{attribute}_scale": attribute for attribute in key_of}
     native = declared(TwinParams)
     listing = ", ".join(keys) + ", or <field>_scale (a factor of the nominal value) for any field: " + ", ".join(scales)
-    reject_unknown(where, table, tuple(keys) + tuple(scales) + tuple(old_names), listing)
+    reject_unknown(where, table, tuple(keys) + tuple(scales) + tuple(old_names), listing,
+                   suggest=tuple(keys) + tuple(scales))
     changes: dict[str, float] = {}
     for given, value in table.items():
         if given in scales:
             attribute = scales[given]
-            if key_of[attribute] in table or attribute in table:
-                raise ScenarioError(f"{where}: give either {key_of[attribute]} or {given}, not both",
-                                    key=f"{where}.{given}")
+            absolute = next((k for k in (key_of[attribute], attribute) if k in table), None)
+            if absolute is not None:
+                raise ScenarioError(f"{where}: give either {absolute} or {given}, not both", key=f"{where}.{given}")
             factor = schema.SCALE.check(f"{where}.{given}", value)
             changes[attribute] = float(getattr(base, attribute)) * factor
             try:
@@ -101,8 +105,9 @@ def params_table(where: str, table: Mapping[str, Any], base: TwinParams, notes: 
             changes[keys[given].attribute] = float(keys[given].read(where, value))
     try:
         return base.replace(**changes)
-    except ValueError as exc:  # a cross-field check of TwinParams
-        raise ScenarioError(f"{where}: {exc}", key=f"{where}.{getattr(exc, 'field', '')}") from None
+    except FieldError as exc:  # a cross-field check of TwinParams, in the field's own unit
+        key = key_of.get(exc.field, exc.field)
+        raise ScenarioError(f"{where}.{key}: {exc}", key=f"{where}.{key}") from None
 
 
 def plant_changes(nominal: TwinParams, plant: TwinParams) -> dict[str, float]:
@@ -117,17 +122,11 @@ def reference_table(table: Mapping[str, Any], notes: list[str]) -> tuple[str, di
     if "kind" not in table:
         raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds)}", key="reference.kind")
     kind = Choice(kinds).check("reference.kind", table["kind"])
-    options = {}
-    renames = DEPRECATED_OPTIONS.get(kind, {})
-    for name, value in table.items():
-        if name == "kind":
-            continue
-        if name in renames:
-            notes.append(f"reference.{name} is deprecated; use reference.{renames[name]}")
-            if renames[name] in table:
-                raise ScenarioError(f"reference: give either {renames[name]} or its deprecated name {name}, not both")
-            name = renames[name]
-        options[name] = value
+    try:
+        options, renamed = renamed_options(kind, {k: v for k, v in table.items() if k != "kind"})
+    except FieldError as exc:
+        raise ScenarioError(f"reference: {exc}", key=f"reference.{exc.field}") from None
+    notes += [f"reference: {note}" for note in renamed]
     allowed = tuple(schema.reference_keys(kind))
     reject_unknown(f"reference (kind {kind!r})", options, ("kind",) + allowed)
     return kind, options

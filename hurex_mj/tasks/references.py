@@ -242,20 +242,19 @@ def reference_defaults(kind: str) -> dict[str, object]:
     return {f.name: f.default for f in fields(_lookup(kind)) if f.init}
 
 
-def renamed_options(kind: str, options: dict[str, object], where: str = "") -> dict[str, object]:
-    """`options` with 0.1 names replaced by their 0.2 names, warning once per name."""
+def renamed_options(kind: str, options: dict[str, object]) -> tuple[dict[str, object], list[str]]:
+    """`options` with the 0.1 names replaced by their 0.2 names, and one note per rename."""
     renames = DEPRECATED_OPTIONS.get(kind, {})
-    result = {}
+    result, notes = {}, []
     for name, value in options.items():
         new = renames.get(name)
         if new is not None:
             if new in options:
-                raise InputError(f"{where}give either {new} or its deprecated name {name}, not both")
-            warnings.warn(f"{where}reference option {name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)",
-                          DeprecationWarning, stacklevel=3)
+                raise FieldError(name, value, new, f"give either {new} or its deprecated name {name}, not both")
+            notes.append(f"reference option {name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)")
             name = new
         result[name] = value
-    return result
+    return result, notes
 
 
 def _lookup(kind: str) -> type:
@@ -271,7 +270,9 @@ def make_reference(kind: str, **options) -> _Reference:
     Unknown kinds and unknown options raise ``ValueError`` listing the valid ones.
     """
     cls = _lookup(kind)
-    options = renamed_options(kind, options)
+    options, notes = renamed_options(kind, options)
+    for note in notes:
+        warnings.warn(note, DeprecationWarning, stacklevel=2)
     valid = list(reference_options(kind))
     unknown = sorted(set(options) - set(valid))
     if unknown:

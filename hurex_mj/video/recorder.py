@@ -26,7 +26,6 @@ import numpy as np
 
 from hurex_mj.controllers.base import Controller
 from hurex_mj.core.files import file_mode, partial_name, writable_file
-from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
@@ -74,7 +73,7 @@ class VideoInfo:
     | encode_seconds | s | wall time spent handing frames to the encoder and closing it |
     | wall_seconds | s | wall time from opening to closing, simulation included |
     | fallback | | why the requested format was replaced, or None |
-    | log | | the run's :class:`hurex_mj.sim.runner.RunLog` when made by :func:`record_run` |
+    | log | | the run's :class:`hurex_mj.sim.runlog.RunLog` when made by :func:`record_run` |
     """
 
     path: Path
@@ -261,7 +260,7 @@ def reference_curve(reference: runner.Reference, duration: float, points: int = 
 def record_run(twin: KneeTwin, controller: Controller, reference: runner.Reference, duration: float,
                out_path: Path | str, *, fps: float = DEFAULT_FPS, camera: str = DEFAULT_CAMERA,
                size: tuple[int, int] = DEFAULT_SIZE, quality: str = DEFAULT_QUALITY,
-               labels: Mapping[str, str] | None = None, initial_mean_force: float = DEFAULT_MEAN_FORCE_N,
+               labels: Mapping[str, str] | None = None, initial_mean_force: float | None = None,
                overlay: bool = True, fallback: bool = True,
                progress: Callable[[float], None] | None = None) -> VideoInfo:
     """Run `controller` on `twin` tracking `reference` for `duration` s with
@@ -269,7 +268,8 @@ def record_run(twin: KneeTwin, controller: Controller, reference: runner.Referen
 
     Returns :class:`VideoInfo`; its ``log`` is the run's RunLog (the same run, so metrics
     can be taken from it). `labels` default to the controller's name; `initial_mean_force`
-    (N) is the mean cable tension of the initial rest state, as for the runner.
+    (N) is the mean cable tension of the initial rest state, as for the runner (None: its
+    default).
     """
     if labels is None:
         labels = {"controller": str(getattr(controller, "name", type(controller).__name__))}
@@ -287,7 +287,7 @@ def record_run(twin: KneeTwin, controller: Controller, reference: runner.Referen
 def record_scenario(scenario: Scenario | str | Path, controller_name: str | None, out_path: Path | str | None = None, *,
                     duration: float | None = None, **options: Any) -> VideoInfo:
     """Build and record one scenario (a :class:`hurex_mj.sim.scenario.Scenario`, a name or a
-    path) with one controller (None: its first), as :func:`hurex_mj.sim.scenario.run_scenario`
+    path) with one controller (None: its first), as :func:`hurex_mj.sim.build.run_scenario`
     runs it; `options` go to :func:`record_run` (fps, camera, size, quality, ...).
 
     `out_path` defaults to ``<scenario>_<controller>.mp4``. A PhysicallyImpossibleState is

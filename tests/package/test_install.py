@@ -134,3 +134,17 @@ def test_the_public_module_paths_do_not_warn() -> None:
             "print(hurex_mj.pma.__name__, hurex_mj.env.__name__)")
     out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["hurex_mj.physics.pma", "hurex_mj.sim.env"]
+
+
+def test_an_uninstalled_checkout_says_so_in_one_line() -> None:
+    """From the root of a checkout, `python -m hurex_mj` imports the checkout's hurex_mj,
+    whose controllers/assets/scenarios only an install maps in: one line says so, no
+    traceback (the supported ways: an editable install, or running from elsewhere)."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    out = subprocess.run([sys.executable, "-m", "hurex_mj", "params"], cwd=root, capture_output=True, text=True)
+    if out.returncode == 0:
+        pytest.skip("this checkout is installed editable: the mapping is there")
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert "pip install -e ." in out.stderr and len(out.stderr.strip().splitlines()) == 1

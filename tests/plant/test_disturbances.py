@@ -40,3 +40,10 @@ def test_other_loads():
 def test_bad_pulses_are_rejected(kwargs):
     with pytest.raises(ValueError):
         dist.TorquePulse(**kwargs)
+
+
+def test_a_constant_torque_without_an_end_lasts_forever():
+    load = dist.ConstantTorque(5.0)
+    assert load.stop == math.inf and load.torque(1.0e6, 0.0, 0.0) == 5.0
+    with pytest.raises(ValueError, match="stop"):
+        dist.ConstantTorque(5.0, start=2.0, stop=1.0)

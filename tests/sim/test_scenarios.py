@@ -15,7 +15,7 @@ from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import disturbances as dist
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import build, run_scenario
-from hurex_mj.sim.scenario import ScenarioError, load_scenario, resolve, shipped_scenarios
+from hurex_mj.sim.scenario import DeprecatedKeyWarning, ScenarioError, load_scenario, resolve, shipped_scenarios
 
 SHIPPED = [p.stem for p in shipped_scenarios()]
 SHORT = 0.3  # s, the fast suite's horizon
@@ -235,7 +235,8 @@ knee_limit_deg = 68.75493541569878
 
 
 def test_deprecated_keys_load_to_the_same_scenario_and_are_reported(tmp_path):
-    old = load_scenario(write(tmp_path, OLD_KEYS, "old.toml"))
+    with pytest.warns(DeprecatedKeyWarning, match="rise_time"):
+        old = load_scenario(write(tmp_path, OLD_KEYS, "old.toml"))
     new = load_scenario(write(tmp_path, NEW_KEYS, "new.toml"))
     assert old.reference_options == new.reference_options
     assert old.plant.shank_mass == new.plant.shank_mass == 5.0
@@ -264,3 +265,9 @@ def test_a_scenario_name_must_be_a_plain_folder_name(tmp_path):
     for name in ("../x", "/abs", "a/b", "", ".hidden"):
         with pytest.raises(ScenarioError, match="name"):
             load_scenario(write(tmp_path, f'name = "{name}"\n' + NEW_KEYS, "named.toml"))
+
+
+def test_a_constant_torque_needs_no_stop(tmp_path):
+    text = NEW_KEYS + "[[disturbance]]\nkind = 'constant_torque'\ntorque_nm = 2.0\n"
+    (load,) = load_scenario(write(tmp_path, text, "constant.toml")).disturbances
+    assert load.stop == math.inf

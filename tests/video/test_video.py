@@ -14,8 +14,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hurex_mj import video
-from hurex_mj.cli import video as video_cli
+from hurex_mj import cli, video
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.core.units import PMA_REST_LENGTH_M
 from hurex_mj.plant.twin import KneeTwin
@@ -346,16 +345,16 @@ def test_main_renders_a_scenario(gl, tmp_path, capsys, clean_callbacks):
     except Exception as exc:  # noqa: BLE001 - the scenario/controller packages are separate work
         pytest.skip(f"nominal_sine scenario not loadable here: {exc}")
     out = tmp_path / "ns.mp4"
-    code = video_cli.main(["nominal_sine", "--duration", "0.5", "--fps", "10", "--size", "160x120", "--out", str(out)])
+    code = cli.main(["video", "nominal_sine", "--duration", "0.5", "--fps", "10", "--size", "160x120", "--out", str(out)])
     assert code == 0
     assert mp4_frames(out) == (6, SMALL)
     assert "6 frames" in capsys.readouterr().out
 
 
 def test_main_reports_bad_options(gl, tmp_path, capsys, clean_callbacks):
-    assert video_cli.main(["nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
+    assert cli.main(["video", "nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
     assert "unsupported video extension" in capsys.readouterr().err
-    assert video_cli.main(["no_such_scenario", "--out", str(tmp_path / "x.mp4")]) == 2
+    assert cli.main(["video", "no_such_scenario", "--out", str(tmp_path / "x.mp4")]) == 2
     assert "not found" in capsys.readouterr().err
 
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 import mujoco
 import numpy as np
 
-from hurex_mj.core.units import PMA_REST_LENGTH_M
+from hurex_mj.core.units import contraction_m_to_percent
 from hurex_mj.video.geometry import DeviceGeometry, pma_segment
 from hurex_mj.video.look import OVERLAY_PINK
 from hurex_mj.video.overlay.fonts import Canvas, Style
@@ -56,7 +56,7 @@ def draw_pma_labels(canvas: Canvas, style: Style, anchors: Anchors, pressures: S
     for name, k, x, y, direction in (("flexor", 0, fx, fy, u), ("extensor", 1, ex, ey, -u)):
         if not (0 <= x <= style.width and top <= y <= bottom):
             continue
-        pct = 100.0 * float(contractions[k]) / PMA_REST_LENGTH_M
+        pct = float(contraction_m_to_percent(contractions[k]))
         rows = [name, f"{pressures[k]:.1f} bar", forces_text(forces[k]), f"{pct:.0f} % shorter"]
         widths = [canvas.draw.textlength(row, font=style.font_small) for row in rows]
         tw, lh = max(widths), int(round(style.small * 1.25))
