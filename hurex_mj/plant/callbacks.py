@@ -90,6 +90,11 @@ class PneumaticCallbacks:
         self.steps_seen = 0
         self.step_missed = False
         self._dt = float(params.timestep)
+        #: Per PMA, the pressure (Pa abs) the next Euler step must give, and the time it was
+        #: predicted at: a step taken without the callbacks leaves act unchanged (act_dot 0),
+        #: which the next step's start sees, even after an mj_forward made with them.
+        self._predicted_pressure = [0.0, 0.0]
+        self._predicted_at = [-1.0, -1.0]
         self._previous: dict[str, Callable | None] = {}
         self._depth = 0
 
@@ -144,8 +149,11 @@ class PneumaticCallbacks:
         volume_rate = -kernel.volume_slope_m2(contraction) * d.actuator_velocity[i]
         d.act_dot[adr + ACT_AIR_IN] = inflow
         d.act_dot[adr + ACT_AIR_OUT] = outflow
-        d.act_dot[adr + ACT_PRESSURE] = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow,
-                                                             g, air.gas_constant, air.temperature)
+        rate = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow, g, air.gas_constant,
+                                    air.temperature)
+        d.act_dot[adr + ACT_PRESSURE] = rate
+        self._predicted_pressure[pma] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
+        self._predicted_at[pma] = d.time
         return 0.0
 
     def act_gain(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -174,6 +182,8 @@ class PneumaticCallbacks:
         step = int(round((d.time - self.time_origin) / self._dt))
         if step == self.steps_seen:
             self.steps_seen += 1
+            if not self._previous_step_had_pneumatics(d):
+                self.step_missed = True
         elif step > self.steps_seen:
             self.step_missed = True
         idx = self._idx
@@ -184,6 +194,17 @@ class PneumaticCallbacks:
             knee_torque += load.torque(t, knee, knee_vel)
         d.qfrc_applied[idx.knee_dof] = knee_torque
         d.ctrl[idx.hip_actuator] = self._hip_torque(d, knee_torque)
+
+    def _previous_step_had_pneumatics(self, d: mujoco.MjData) -> bool:
+        """False when the step that led to this state left a PMA's pressure where it was
+        although this twin's act_dyn, at that step's start, gave it a rate."""
+        for pma, adr in enumerate(self._idx.pma_pressure):
+            if abs(self._predicted_at[pma] + self._dt - d.time) > 1e-9 * self._dt:
+                continue  # no prediction from the step before (the first step, or after a reset)
+            predicted = self._predicted_pressure[pma]
+            if abs(d.act[adr] - predicted) > 1e-9 * abs(predicted):
+                return False
+        return True
 
     def restart_step_count(self, time: float, steps: int = 0) -> None:
         """Step bookkeeping restarts: `steps` timesteps since `time` are accounted for."""

@@ -218,6 +218,7 @@ class KneeTwin:
                 # consistent with the time so the twin stays usable after the error.
                 self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
                 raise
+        self._check_integrity()  # the first step of this call may reveal an earlier raw one
         self._check_physical()
 
     # ---- ground truth ----

@@ -267,3 +267,26 @@ def test_blocks_closing_out_of_order_restore_what_was_there(clean_callbacks):
     assert all(get() is None for get in (mujoco.get_mjcb_act_dyn, mujoco.get_mjcb_act_gain,
                                          mujoco.get_mjcb_act_bias, mujoco.get_mjcb_control))
     hurex_mj.KneeTwin()  # and a later twin builds
+
+
+def test_a_raw_step_after_a_forward_inside_the_block_is_detected(clean_callbacks):
+    """mj_forward inside callbacks() counts the coming step as seen; a raw mj_step outside
+    then runs without the pneumatics. The twin finds it at its next step."""
+    twin = hurex_mj.KneeTwin()
+    twin.step((0.5, -0.5), 0.05)  # pressures moving: act_dot is far from zero
+    with twin.callbacks():
+        mujoco.mj_forward(twin.model, twin.data)
+    mujoco.mj_step(twin.model, twin.data)  # without the callbacks
+    with pytest.raises(RuntimeError, match="without its pneumatic callbacks"):
+        twin.step((0.5, -0.5), 0.01)
+
+
+def test_steps_and_forwards_with_the_callbacks_are_not_flagged(clean_callbacks):
+    twin = hurex_mj.KneeTwin()
+    with twin.callbacks():
+        for _ in range(20):
+            mujoco.mj_forward(twin.model, twin.data)
+            twin.data.ctrl[:2] = (0.6, -0.6)
+            mujoco.mj_step(twin.model, twin.data, nstep=3)
+    twin.step((0.1, 0.1), 0.02)
+    twin.measure()
