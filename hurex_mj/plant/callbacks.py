@@ -94,7 +94,8 @@ class PneumaticCallbacks:
         #: predicted at: a step taken without the callbacks leaves act unchanged (act_dot 0),
         #: which the next step's start sees, even after an mj_forward made with them.
         self._predicted_pressure = [0.0, 0.0]
-        self._predicted_at = [-1.0, -1.0]
+        self._predicted_for = [-1, -1]  # the step index whose start state was predicted
+        self._current_step = -1
         self._previous: dict[str, Callable | None] = {}
         self._depth = 0
 
@@ -147,13 +148,14 @@ class PneumaticCallbacks:
         outflow = kernel.mass_flow(exhaust_area, pressure, air.atmosphere_pa, cf, cr, g, ch, un) if exhaust_area > 0.0 else 0.0
         volume = kernel.volume_m3(contraction)
         volume_rate = -kernel.volume_slope_m2(contraction) * d.actuator_velocity[i]
-        d.act_dot[adr + ACT_AIR_IN] = inflow
-        d.act_dot[adr + ACT_AIR_OUT] = outflow
         rate = kernel.pressure_rate(pressure, volume, volume_rate, inflow - outflow, g, air.gas_constant,
                                     air.temperature)
-        d.act_dot[adr + ACT_PRESSURE] = rate
+        act_dot = d.act_dot  # one view of the array for the three writes
+        act_dot[adr + ACT_AIR_IN] = inflow
+        act_dot[adr + ACT_AIR_OUT] = outflow
+        act_dot[adr + ACT_PRESSURE] = rate
         self._predicted_pressure[pma] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
-        self._predicted_at[pma] = d.time
+        self._predicted_for[pma] = self._current_step + 1
         return 0.0
 
     def act_gain(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -180,10 +182,17 @@ class PneumaticCallbacks:
                 previous(m, d)
             return
         step = int(round((d.time - self.time_origin) / self._dt))
+        self._current_step = step  # read by act_dyn, which runs after this in the same forward
         if step == self.steps_seen:
             self.steps_seen += 1
-            if not self._previous_step_had_pneumatics(d):
-                self.step_missed = True
+            # The step that led here ran with this twin's act_dyn iff each PMA's pressure is
+            # where that act_dyn's Euler step put it (a step without it leaves act unchanged).
+            predicted_for, predicted = self._predicted_for, self._predicted_pressure
+            if predicted_for[0] == step or predicted_for[1] == step:
+                act, adr = d.act, self._idx.pma_pressure
+                for k in (0, 1):
+                    if predicted_for[k] == step and abs(act[adr[k]] - predicted[k]) > 1e-9 * abs(predicted[k]):
+                        self.step_missed = True
         elif step > self.steps_seen:
             self.step_missed = True
         idx = self._idx
@@ -195,22 +204,12 @@ class PneumaticCallbacks:
         d.qfrc_applied[idx.knee_dof] = knee_torque
         d.ctrl[idx.hip_actuator] = self._hip_torque(d, knee_torque)
 
-    def _previous_step_had_pneumatics(self, d: mujoco.MjData) -> bool:
-        """False when the step that led to this state left a PMA's pressure where it was
-        although this twin's act_dyn, at that step's start, gave it a rate."""
-        for pma, adr in enumerate(self._idx.pma_pressure):
-            if abs(self._predicted_at[pma] + self._dt - d.time) > 1e-9 * self._dt:
-                continue  # no prediction from the step before (the first step, or after a reset)
-            predicted = self._predicted_pressure[pma]
-            if abs(d.act[adr] - predicted) > 1e-9 * abs(predicted):
-                return False
-        return True
-
     def restart_step_count(self, time: float, steps: int = 0) -> None:
         """Step bookkeeping restarts: `steps` timesteps since `time` are accounted for."""
         self.time_origin = time
         self.steps_seen = steps
         self.step_missed = False
+        self._predicted_for = [-1, -1]
 
     def _hip_torque(self, d: mujoco.MjData, knee_torque: float) -> float:
         """Torque that gives the hip the commanded acceleration, N m.
