@@ -36,6 +36,7 @@ from hurex_mj.cli.common import (
     PROG,
     Command,
     CommandFailed,
+    Parser,
     one_line,
 )
 from hurex_mj.core.fields import InputError
@@ -54,8 +55,8 @@ COMMANDS: dict[str, Command] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description="MuJoCo digital twin of the HuREx knee exoskeleton.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = Parser(prog=PROG, description="MuJoCo digital twin of the HuREx knee exoskeleton.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for name, command in COMMANDS.items():
         command.add_arguments(sub.add_parser(name, help=command.help, description=command.help))
     return parser

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 from hurex_mj.core.fields import Field, FieldError, Spec
@@ -27,6 +28,21 @@ class Command:
     handler: Callable[[argparse.Namespace], int]
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line (the usage is in --help) and exit 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def output_path(text: str) -> Path:
+    """An argparse ``type=`` for an output location: any path but an empty one (which
+    would silently mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a folder or file name")
+    return Path(text)
+
+
 def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
@@ -44,10 +60,12 @@ def field_type(spec: Spec, what: str = "a number") -> Callable[[str], Any]:
         try:
             return spec.check("value", value)
         except FieldError as exc:
-            raise argparse.ArgumentTypeError(f"{text} is outside the allowed range {exc.allowed}") from None
+            allowed = f"the allowed range {exc.allowed}" if isinstance(spec, Field) else exc.allowed
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {allowed}" if not isinstance(spec, Field)
+                                             else f"{text} is outside {allowed}") from None
     parse.__name__ = what
     return parse
 
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED", "PROG", "CommandFailed", "Command",
+__all__ = ["Parser", "output_path", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED", "PROG", "CommandFailed", "Command",
            "one_line", "field_type"]

@@ -73,7 +73,7 @@ def params(args: argparse.Namespace) -> int:
     if args.update is not None:
         return _update(args.update, with_parameters)
     if args.scenario:
-        scenario = load_scenario(args.scenario, check_components=False)
+        scenario = load_scenario(args.scenario)
         print(f"plant of scenario {scenario.name} (controllers use the nominal model):\n")
         print(parameter_table(scenario.plant))
     else:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from hurex_mj.analysis.report import command_line
-from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line
+from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
 from hurex_mj.core.fields import Field, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
@@ -30,7 +30,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder (default: out/paper)")
+    parser.add_argument("--out", type=output_path, default=Path("out/paper"), help="output folder (default: out/paper)")
     parser.add_argument("--set", dest="set_name", choices=SET_CHOICES, default=None,
                         help="paper: the paper's experiments (with the targets); extended: beyond the paper (step, "
                              "chirp, gait trainer, patient); all: both, the paper set first (default)")

@@ -8,8 +8,10 @@ from pathlib import Path
 
 from hurex_mj.analysis.plots import plot_comparison
 from hurex_mj.analysis.records import controller_label
-from hurex_mj.cli.common import EXIT_OK, Command, field_type
+from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.cli.progress import progress_bar
+from hurex_mj.controllers import CONTROLLERS
+from hurex_mj.core.fields import Choice
 from hurex_mj.core.files import writable_folder
 from hurex_mj.experiments.runs import execute
 from hurex_mj.sim.runlog import RunLog
@@ -19,8 +21,10 @@ from hurex_mj.sim.schema import DURATION
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="shipped scenario name (see `hurex-mj scenarios`) or path to a .toml file")
-    parser.add_argument("--controller", help="controller name (default: every controller the scenario lists)")
-    parser.add_argument("--out", type=Path, default=Path("out/run"), help="output folder (default: out/run)")
+    parser.add_argument("--controller", type=field_type(Choice(tuple(CONTROLLERS)), "a controller name"),
+                        help=f"controller name, one of {', '.join(CONTROLLERS)} (default: every controller the "
+                             "scenario lists)")
+    parser.add_argument("--out", type=output_path, default=Path("out/run"), help="output folder (default: out/run)")
     parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
                         help=f"override the run length, s, {DURATION.range_text()} (quick runs)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from hurex_mj.core.fields import InputError, check_number
-from hurex_mj.core.units import MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.core.units import LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams, check_names
@@ -114,6 +114,8 @@ class KneeTwin:
                  valves: ValveBank | None = None, sensors: SensorSpec | None = None,
                  knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, **overrides: float) -> None:
         check_names(overrides)
+        if params is not None and not isinstance(params, TwinParams):
+            raise InputError(f"params = {params!r} must be a hurex_mj.TwinParams (or None for the nominal device)")
         self.params = (params or TwinParams()).replace(**overrides) if overrides else (params or TwinParams())
         self.mjcf_model = build_mjcf(self.params)
         with no_callbacks():  # compiling fails while a Python callback is installed (MuJoCo #1014)
@@ -192,9 +194,8 @@ class KneeTwin:
                 raise InputError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
                                  "(values outside are clipped)")
         dt = self.params.timestep
-        if duration is not None and not (math.isfinite(duration) and duration >= dt * (1.0 - 1e-9)):
-            raise InputError(f"duration = {duration!r} s is outside the allowed range [{dt:g}, inf) s "
-                             f"(rounded to whole timesteps of {dt:g} s)")
+        if duration is not None:
+            check_number("duration", duration, dt * (1.0 - 1e-9), LONGEST_RUN_S, "s")  # rounded to whole timesteps
         n = 1 if duration is None else max(1, int(round(duration / dt)))
         self._check_integrity()
         if self._impossible is not None:

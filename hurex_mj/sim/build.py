@@ -11,12 +11,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.runlog import RunLog
-from hurex_mj.sim.scenario import Scenario, check_buildable, make_controller, make_reference, run_duration
+from hurex_mj.sim.scenario import (
+    Scenario,
+    check_buildable,
+    initial_mean_force,
+    make_controller,
+    make_reference,
+    run_duration,
+)
 
 
 @dataclass(frozen=True)
@@ -30,16 +36,6 @@ class Setup:
     reference: Any
     duration: float
     initial_mean_force: float
-
-
-def initial_mean_force(scenario: Scenario, controller_name: str) -> float:
-    """Mean cable tension of the run's initial rest state, N (see the module docstring)."""
-    if scenario.run.initial_mean_force_n is not None:
-        return float(scenario.run.initial_mean_force_n)
-    options = scenario.options_for(controller_name)
-    if "cocontraction_force" in options:
-        return float(options["cocontraction_force"])
-    return DEFAULT_MEAN_FORCE_N
 
 
 def build(scenario: Scenario, controller_name: str, *, duration: float | None = None) -> Setup:

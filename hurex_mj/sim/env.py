@@ -75,7 +75,7 @@ class KneeEnv(dm_env.Environment):
     def step(self, action) -> dm_env.TimeStep:
         if self._needs_reset:
             return self.reset()
-        duties = np.asarray(action, dtype=float).reshape(2)
+        duties = _duties(action)
         self.twin.step(tuple(duties), self.control_timestep)
         self._step_index += 1
         measurement = self.twin.measure()
@@ -105,8 +105,19 @@ class KneeEnv(dm_env.Environment):
         return specs.BoundedArray((), np.float64, minimum=0.0, maximum=1.0, name="reward")
 
 
+def _duties(action) -> np.ndarray:
+    """The action as two real duties; InputError naming the action spec otherwise."""
+    values = np.asarray(action)
+    if values.shape != (2,) or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer)):
+        raise InputError(f"action = {action!r} must be two real valve duties, shape (2,) in [-1, 1] "
+                         "(action_spec(): BoundedArray (2,) float64)")
+    return values.astype(float)
+
+
 def load(scenario: str | Path | scenarios.Scenario, **options) -> KneeEnv:
     """A KneeEnv for a shipped scenario name, a scenario file path or a loaded Scenario."""
+    if not isinstance(scenario, (str, Path, scenarios.Scenario)):
+        raise InputError(f"scenario = {scenario!r} must be a shipped scenario name, a .toml path or a Scenario")
     if not isinstance(scenario, scenarios.Scenario):
         scenario = scenarios.load_scenario(scenario)
     return KneeEnv(scenario, **options)

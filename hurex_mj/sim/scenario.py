@@ -21,9 +21,11 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from hurex_mj.controllers import make_controller as make_named_controller
-from hurex_mj.core.fields import Choice, FieldError, Text
+from hurex_mj.core.fields import Choice, FieldError, InputError, Text
 from hurex_mj.core.resources import scenario_dir
+from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
 from hurex_mj.plant.sensors import SensorSpec
 from hurex_mj.sim import schema, tables
 from hurex_mj.sim.schema import RunSettings
@@ -208,15 +210,31 @@ def run_duration(scenario: Scenario, reference: Any = None, override: float | No
     return schema.DEFAULT_DURATION_S
 
 
+def initial_mean_force(scenario: Scenario, controller_name: str) -> float:
+    """Mean cable tension of the run's initial rest state, N (see the module docstring)."""
+    if scenario.run.initial_mean_force_n is not None:
+        return float(scenario.run.initial_mean_force_n)
+    options = scenario.options_for(controller_name)
+    if "cocontraction_force" in options:
+        return float(options["cocontraction_force"])
+    return DEFAULT_MEAN_FORCE_N
+
+
 def check_buildable(scenario: Scenario) -> None:
     """Build the reference and every listed controller once, and check what a run of them
-    needs: the plant's timestep divides each controller's period, and the run lasts at
-    least one tick (raises ScenarioError naming the key)."""
+    needs: the plant's timestep divides each controller's period, the run lasts at least
+    one tick and at most the longest run, and the supply can hold the initial rest state
+    (raises ScenarioError naming the key)."""
     reference = make_reference(scenario)
     duration = run_duration(scenario, reference)
     where = "run.duration_s" if scenario.run.duration_s is not None else f"reference (kind {scenario.reference_kind!r})"
+    if duration > LONGEST_RUN_S:
+        raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
+                            f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
+    start = reference.sample(0.0)
     for name in scenario.run.controllers:
         controller = make_controller(scenario, name)
+        _check_rest_state(scenario, start.angle, start.hip_angle, initial_mean_force(scenario, name))
         period = controller.sample_time
         try:
             scenario.plant.steps_in(period, f"the {name} controller's period")
@@ -225,6 +243,22 @@ def check_buildable(scenario: Scenario) -> None:
         if round(duration / period) < 1:
             raise ScenarioError(f"{where}: the run lasts {duration:g} s, less than one {period:g} s tick of the {name} "
                                 f"controller", key=where)
+
+
+def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: float) -> None:
+    """ScenarioError when the plant's supply cannot hold the initial rest state (eq 10):
+    the twin would start with the cables slack, a dead device."""
+    plant = scenario.plant
+    try:
+        needed = float(max(holding_pressures_bar(plant, knee, hip, mean_force)))
+    except InputError as exc:
+        raise ScenarioError(f"run.initial_mean_force_n: {exc}", key="run.initial_mean_force_n") from None
+    if needed > plant.supply_pressure_bar:
+        raise ScenarioError(
+            f"plant.supply_pressure_bar = {plant.supply_pressure_bar:g} bar cannot hold the initial rest state: "
+            f"{mean_force:g} N of mean cable tension at the reference's first angle needs {needed:.2f} bar; "
+            "raise the supply or lower the co-contraction ([run] initial_mean_force_n, cocontraction_force)",
+            key="plant.supply_pressure_bar")
 
 
 #: 0.1 names of this module that moved to :mod:`hurex_mj.sim.build` (aliases until 0.3).

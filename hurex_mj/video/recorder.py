@@ -299,6 +299,7 @@ def record_scenario(scenario: Scenario | str | Path, controller_name: str | None
     setup = build(scenario, name, duration=duration)
     out = Path(out_path) if out_path is not None else Path(f"{scenario.name}_{name}.mp4")
     writable_file(out, "out")
+    video_format(out)  # an unsupported extension is an error about `out`, before anything is rendered
     options.setdefault("labels", {"scenario": scenario.name, "controller": name})
     # Written under a temporary name, renamed when complete: `out` is the old file or the
     # whole new video, never a truncated one.

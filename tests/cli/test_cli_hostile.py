@@ -188,3 +188,67 @@ def test_a_reference_shorter_than_a_tick_is_caught_at_load(tmp_path, capsys):
     assert cli.main(["scenarios", str(path)]) == cli.EXIT_BAD_INPUT
     line = one_line_error(capsys)
     assert "reference" in line and "tick" in line
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["run", "nominal_sine", "--out", ""], "--out"),
+    (["run", "nominal_sine", "--controller", ""], "--controller"),
+    (["run", "nominal_sine", "--controller", "lqr"], "--controller"),
+    (["run", "nominal_sine", "--duration", "nan"], "--duration"),
+    (["paper", "--workers", "0"], "--workers"),
+    (["bench", "--seconds", "0"], "--seconds"),
+])
+def test_bad_flags_are_one_line_before_anything_runs(tmp_path, capsys, monkeypatch, argv, fragment):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as info:
+        cli.main(argv)
+    assert info.value.code == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and fragment in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_params_of_a_scenario_checks_the_whole_file(tmp_path, capsys):
+    path = write(tmp_path / "nan.toml", MINIMAL.replace("amplitude_deg = 5.0", "amplitude_deg = nan"))
+    assert cli.main(["params", "--scenario", str(path)]) == cli.EXIT_BAD_INPUT
+    assert "amplitude_deg" in one_line_error(capsys)
+
+
+@pytest.mark.parametrize("supply", [0.5, 1.0])
+def test_a_supply_too_low_for_the_rest_state_is_rejected_at_load(tmp_path, capsys, supply):
+    path = write(tmp_path / "low.toml", MINIMAL + f"[plant]\nsupply_pressure_bar = {supply}\n")
+    assert cli.main(["scenarios", str(path)]) == cli.EXIT_BAD_INPUT
+    line = one_line_error(capsys)
+    assert "plant.supply_pressure_bar" in line and "bar" in line
+
+
+def test_a_run_longer_than_the_longest_is_rejected_at_load(tmp_path, capsys):
+    path = write(tmp_path / "long.toml", MINIMAL.replace("period_s = 2.0\ncycles = 1.0", "period_s = 3600.0\ncycles = 3.0"))
+    assert cli.main(["scenarios", str(path)]) == cli.EXIT_BAD_INPUT
+    assert "longest run" in one_line_error(capsys)
+
+
+def test_the_api_names_bad_arguments():
+    import numpy as np
+
+    import hurex_mj
+    from hurex_mj.core.fields import InputError
+    from hurex_mj.sim import env
+
+    with pytest.raises(InputError, match="TwinParams"):
+        hurex_mj.KneeTwin("x")
+    with pytest.raises(InputError, match="duration"):
+        hurex_mj.KneeTwin().step((0.5, 0.5), 1e9)
+    with pytest.raises(InputError, match="scenario"):
+        env.load(5)
+    environment = env.load("nominal_sine")
+    environment.reset()
+    for action in (np.array([0.1]), [0.1, 0.2, 0.3], None, [1 + 1j, 0.0], {0: 1, 1: 2}):
+        with pytest.raises(InputError, match="action"):
+            environment.step(action)
+
+
+def test_an_unsupported_video_extension_names_out_not_a_temporary_file(tmp_path, capsys):
+    assert cli.main(["video", "nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "x.avi" in err and ".tmp-" not in err

@@ -92,7 +92,7 @@ def test_duration_rounding_and_validation(twin):
     twin.step((0.0, 0.0))
     assert twin.time == pytest.approx(0.011, abs=1e-12)
     for bad in (0.0, -0.01, 0.0004):
-        with pytest.raises(ValueError, match=r"duration.*\[0.001, inf\) s"):
+        with pytest.raises(ValueError, match=r"duration.*\[0.001, 3600\] s"):
             twin.step((0.0, 0.0), duration=bad)
 
 
