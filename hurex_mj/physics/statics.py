@@ -37,3 +37,13 @@ def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_forc
     contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
                                             pulley_radius=params.pulley_radius)
     return np.asarray(kernel.pressure_bar(contraction_m_to_percent(contraction), forces))
+
+
+def cable_torque_limits(params: TwinParams, knee: float) -> tuple[float, float]:
+    """(most extending, most flexing) cable torque, N m, the device can hold at `knee` rad:
+    one PMA at the supply pressure, the other exhausted (eq 10 at the contractions of eq 14;
+    + = flexion, torque (F0 - F1) r)."""
+    contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
+                                            pulley_radius=params.pulley_radius)
+    forces = kernel.force_n(contraction_m_to_percent(contraction), params.supply_pressure_bar)
+    return -float(forces[1]) * params.pulley_radius, float(forces[0]) * params.pulley_radius

@@ -20,12 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from hurex_mj.controllers import make_controller as make_named_controller
 from hurex_mj.core.fields import Choice, FieldError, InputError, Text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
+from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, cable_torque_limits, holding_pressures_bar
+from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import SensorSpec
 from hurex_mj.sim import schema, tables
 from hurex_mj.sim.schema import RunSettings
@@ -232,6 +235,10 @@ def check_buildable(scenario: Scenario) -> None:
         raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
                             f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
     start = reference.sample(0.0)
+    samples = [reference.sample(float(t)) for t in np.linspace(0.0, duration, 200)]
+    path = [(s.angle, s.hip_angle) for s in samples]
+    for patient in (d for d in scenario.disturbances if isinstance(d, PatientKnee)):
+        _check_patient(scenario.plant, patient, path)
     for name in scenario.run.controllers:
         controller = make_controller(scenario, name)
         _check_rest_state(scenario, start.angle, start.hip_angle, initial_mean_force(scenario, name))
@@ -243,6 +250,24 @@ def check_buildable(scenario: Scenario) -> None:
         if round(duration / period) < 1:
             raise ScenarioError(f"{where}: the run lasts {duration:g} s, less than one {period:g} s tick of the {name} "
                                 f"controller", key=where)
+
+
+def _check_patient(plant: TwinParams, patient: PatientKnee, path: list[tuple[float, float]]) -> None:
+    """ScenarioError when, somewhere on the reference's path of (knee, hip) angles, the
+    patient's passive knee torque with gravity needs more than the device can hold there
+    with a PMA at the supply: such a knee pushes the device off the path and through its
+    end stop, whatever the controller does."""
+    g = plant.gravity_coefficient
+    for knee, hip in path:
+        low, high = cable_torque_limits(plant, knee)
+        patient_torque = patient.passive_torque(knee, 0.0)
+        needed = g * math.sin(knee + hip) - patient_torque
+        if not low <= needed <= high:
+            raise ScenarioError(
+                f"patient: at the reference's knee angle of {math.degrees(knee):.0f} deg the patient's passive "
+                f"torque ({patient_torque:.1f} N m, + = flexion) with gravity needs {needed:.1f} N m from the cables, "
+                f"beyond the {low:.1f} to {high:.1f} N m the device can hold there (a PMA at the supply pressure): "
+                "lower stiffness_nm_per_rad or move rest_angle_deg", key="patient")
 
 
 def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: float) -> None:

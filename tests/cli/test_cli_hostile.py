@@ -252,3 +252,28 @@ def test_an_unsupported_video_extension_names_out_not_a_temporary_file(tmp_path,
     assert cli.main(["video", "nominal_sine", "--out", str(tmp_path / "x.avi"), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err
     assert "x.avi" in err and ".tmp-" not in err
+
+
+def test_a_patient_the_device_cannot_hold_is_rejected_at_load(tmp_path, capsys):
+    """Each value in range, together beyond the device: the knee would be pushed through the
+    end stop within tens of ms. Static capacity from eq 10 with a PMA at the supply."""
+    text = MINIMAL + "[patient]\nstiffness_nm_per_rad = 500.0\nrest_angle_deg = 143.0\n"
+    path = write(tmp_path / "strong.toml", text)
+    assert cli.main(["scenarios", str(path)]) == cli.EXIT_BAD_INPUT
+    line = one_line_error(capsys)
+    assert "patient" in line and "N m" in line and "stiffness_nm_per_rad" in line
+
+
+def test_cable_torque_limits_follow_eq10_at_the_supply():
+    from hurex_mj.physics import pma
+    from hurex_mj.physics.params import TwinParams
+    from hurex_mj.physics.statics import cable_torque_limits
+
+    params = TwinParams()
+    for knee in (-1.0, 0.0, 0.7):
+        low, high = cable_torque_limits(params, knee)
+        c0 = params.initial_contraction + params.pulley_radius * (knee + 3.141592653589793 / 4)
+        c1 = params.initial_contraction + params.pulley_radius * (3.141592653589793 / 4 - knee)
+        f0 = float(pma.force_from_pressure(100 * c0 / 0.3, 6.0))
+        f1 = float(pma.force_from_pressure(100 * c1 / 0.3, 6.0))
+        assert high == pytest.approx(f0 * 0.02, rel=1e-12) and low == pytest.approx(-f1 * 0.02, rel=1e-12)
