@@ -60,6 +60,7 @@ from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains
 from hurex_mj.controllers.pid import PID
 from hurex_mj.core.fields import Spec
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.physics.statics import knee_acceleration_limit
 
 
 def split_torque(tau: float, radius: float, mean_force: float, min_force: float) -> tuple[float, float]:
@@ -122,6 +123,8 @@ class ImpedancePID:
         self.velocity_source = g.velocity_source
         self.radius = float(self.nominal.pulley_radius)
         self.estimator = TrackingFilter(g.estimator_bandwidth, self.sample_time, damping=g.estimator_damping)
+        #: The largest knee acceleration the nominal device can give, rad/s^2 (eq 1 and 10).
+        self.acceleration_limit = knee_acceleration_limit(self.nominal)
         self.force_pids = tuple(
             PID(g.force_kp, g.force_ki, g.force_kd, sample_time=self.sample_time,
                 derivative_filter_time=g.force_filter_time, output_limits=(-1.0, 1.0), anti_windup=g.anti_windup)
@@ -140,8 +143,12 @@ class ImpedancePID:
 
     # ---- the pieces ----
     def estimate(self, measurement, reference: ReferenceSample) -> tuple[float, float]:
-        """(theta_hat rad, omega_hat rad/s) from this reading."""
-        angle, velocity = self.estimator.update(measurement.knee, reference.acceleration)
+        """(theta_hat rad, omega_hat rad/s) from this reading. The estimator is aided by the
+        reference's acceleration, bounded by what the device can give a knee (a reference
+        step of a few ms would otherwise make it predict a knee that no torque moves)."""
+        limit = self.acceleration_limit
+        acceleration = max(-limit, min(limit, reference.acceleration))
+        angle, velocity = self.estimator.update(measurement.knee, acceleration)
         if self.velocity_source == "sensor":
             velocity = measurement.knee_velocity
         return angle, velocity

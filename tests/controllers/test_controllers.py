@@ -543,3 +543,30 @@ def test_targets_accuracy(full_runs):
 @pytest.mark.slow
 def test_targets_air_with_noise(full_runs):
     assert full_runs["noise 0.5 deg"]["ff_pid"]["air_g"] <= 2.0 * full_runs["nominal"]["ff_pid"]["air_g"]
+
+
+def test_the_estimator_is_not_fed_accelerations_no_knee_can_have():
+    """Issue #8 item 12 (in part): a reference far faster than any knee must not drive the
+    knee estimate; the bound is the device's largest cable torque plus gravity over J."""
+    from types import SimpleNamespace
+
+    from hurex_mj.physics import pma
+
+    nominal = TwinParams()
+    ctrl = make_controller("pid")
+    knees = np.linspace(-nominal.knee_limit, nominal.knee_limit, 61)
+    contraction = pma.contraction_from_knee(knees)
+    forces = pma.force_from_pressure(100.0 * contraction / 0.3, nominal.supply_pressure_bar)
+    torque = np.max(forces) * nominal.pulley_radius
+    expected = (torque + nominal.gravity_coefficient) / nominal.knee_inertia
+    assert ctrl.acceleration_limit == pytest.approx(expected, rel=1e-12)
+    reading = SimpleNamespace(knee=0.0, knee_velocity=0.0)
+    fast, bounded = make_controller("pid"), make_controller("pid")
+    for k in range(5):
+        a = fast.estimate(reading, ReferenceSample(angle=0.0, acceleration=1.0e5))
+        b = bounded.estimate(reading, ReferenceSample(angle=0.0, acceleration=expected))
+        assert a == b
+    raw = TrackingFilter(fast.estimator.bandwidth, fast.sample_time, damping=fast.estimator.damping)
+    for _ in range(5):
+        raw.update(0.0, 1.0e5)
+    assert abs(raw.velocity) > 100.0 * abs(fast.estimator.velocity)  # what the bound spares the estimate
