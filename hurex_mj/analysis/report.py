@@ -156,6 +156,10 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     when = dt.datetime.fromtimestamp(started or 0.0, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     horizon = (f"**Duration override: {duration:g} s per run** (the targets are meant for the full-length runs)."
                if duration is not None else "Full-length runs (each scenario's own duration).")
+    kept = int(getattr(result, "kept_earlier", 0) or 0)
+    if kept:
+        horizon += (f"  \nThis report covers the runs of this command only; `metrics.json` also keeps {kept} "
+                    "earlier record(s) of runs it did not redo (each record has its own `duration_s`).")
     video = getattr(result, "video", None)
     video_line = (f"  \nVideos: {video.size[0]}x{video.size[1]} at {video.fps:g} fps, camera `{video.camera}`; each "
                   "run was simulated once, while rendering, and its metrics and figures come from that run."

@@ -34,6 +34,9 @@ def handle(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     writable_folder(args.out, "--out")  # before anything runs
     controllers = [args.controller] if args.controller else list(scenario.run.controllers)
+    comparison = args.out / scenario.name / "comparison.png"
+    if comparison.exists():  # it compares runs about to be replaced: it says so until a new one is made
+        comparison.replace(comparison.with_name("comparison_stale.png"))
     records = []
     for name in controllers:
         print(f"running {scenario.name} with {controller_label(name)} ...", file=sys.stderr, flush=True)
@@ -46,8 +49,8 @@ def handle(args: argparse.Namespace) -> int:
               f"files in {args.out / record['folder']}")
     if len(records) > 1 and not args.no_figures:
         logs = {r["controller"]: RunLog.load_npz(args.out / r["folder"] / "log.npz") for r in records}
-        path = plot_comparison(logs, args.out / scenario.name / "comparison.png",
-                               f"{scenario.name}: " + " vs ".join(controller_label(c) for c in logs))
+        path = plot_comparison(logs, comparison, f"{scenario.name}: " + " vs ".join(controller_label(c) for c in logs))
+        comparison.with_name("comparison_stale.png").unlink(missing_ok=True)
         print(f"comparison figure: {path}")
     return EXIT_OK
 

@@ -48,6 +48,8 @@ class PaperResult:
     #: scenario name -> "paper" or "extended"
     sets: dict[str, str] = field(default_factory=dict)
     video: VideoSettings | None = None
+    #: Earlier records of the output folder's metrics.json kept because this run did not redo them.
+    kept_earlier: int = 0
 
     @property
     def exit_code(self) -> int:
@@ -145,7 +147,9 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     for k, outcome in enumerate(_outcomes(jobs, workers), start=1):
         _collect(result, outcome, [s.name for s in loaded], controllers)
         _say(stream, f"[{k}/{len(jobs)}] {_summary(outcome)} (total {time.perf_counter() - tic:.1f} s)")
-        write_json(out_dir / "metrics.json", merged_records(earlier, [json_safe(r) for r in result.records]))
+        merged = merged_records(earlier, [json_safe(r) for r in result.records])
+        result.kept_earlier = len(merged) - len(result.records)
+        write_json(out_dir / "metrics.json", merged)
         write_json(out_dir / "failures.json", result.failures)
     if figures:
         report.write_comparisons(out_dir, loaded, controllers, result.records)

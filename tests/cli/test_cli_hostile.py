@@ -277,3 +277,15 @@ def test_cable_torque_limits_follow_eq10_at_the_supply():
         f0 = float(pma.force_from_pressure(100 * c0 / 0.3, 6.0))
         f1 = float(pma.force_from_pressure(100 * c1 / 0.3, 6.0))
         assert high == pytest.approx(f0 * 0.02, rel=1e-12) and low == pytest.approx(-f1 * 0.02, rel=1e-12)
+
+
+def test_a_rerun_marks_the_earlier_comparison_stale_until_a_new_one_is_made(tmp_path):
+    out = tmp_path / "out"
+    argv = ["run", "nominal_sine", "--duration", "0.05", "--out", str(out)]
+    assert cli.main(argv) == cli.EXIT_OK
+    folder = out / "nominal_sine"
+    assert (folder / "comparison.png").is_file()
+    assert cli.main(argv[:2] + ["--controller", "pid"] + argv[2:]) == cli.EXIT_OK  # pid redone alone
+    assert not (folder / "comparison.png").exists() and (folder / "comparison_stale.png").is_file()
+    assert cli.main(argv) == cli.EXIT_OK
+    assert (folder / "comparison.png").is_file() and not (folder / "comparison_stale.png").exists()
