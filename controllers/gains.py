@@ -10,6 +10,7 @@ see :mod:`hurex_mj.controllers.impedance_pid` for why each term is there.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, declared, defaults
@@ -47,6 +48,12 @@ class FeedbackGains:
     velocity_source: str = declare("estimate", Choice(VELOCITY_SOURCES),
                                    "knee velocity from the estimator or the sensor")
     anti_windup: str = declare("back_calculation", Choice(ANTI_WINDUP), "force PID integrator rule")
+
+    def __getitem__(self, name: str) -> float:
+        """``gains["stiffness"]``, the 0.1 dict interface (until 0.3): use the attribute."""
+        warnings.warn("FeedbackGains is a dataclass: use gains.name instead of gains['name'] (until hurex-mj 0.3)",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(self, name)
 
     def __post_init__(self) -> None:
         check_declared(self)

@@ -17,7 +17,7 @@ The ``hurex-mj video`` command is :mod:`hurex_mj.cli.video`.
 from hurex_mj.video.bench import benchmark_render, benchmark_text
 from hurex_mj.video.geometry import cable_anchor_angle, cable_path, ghost_pose, pma_segment, tangent_angle
 from hurex_mj.video.look import pma_length, pma_radius, pressure_rgba
-from hurex_mj.video.options import check_options, parse_size
+from hurex_mj.video.options import DEFAULT_SIZE, MAX_FPS, check_options, parse_size
 from hurex_mj.video.recorder import (
                                      FrameRenderer,
                                      VideoInfo,
@@ -27,11 +27,19 @@ from hurex_mj.video.recorder import (
                                      record_scenario,
                                      reference_curve,
 )
-from hurex_mj.video.scene import VIRTUAL_CAMERAS, add_decorations, camera_names, gl_available, make_camera, project
+from hurex_mj.video.scene import (
+                                     QUALITIES,
+                                     VIRTUAL_CAMERAS,
+                                     add_decorations,
+                                     camera_names,
+                                     gl_available,
+                                     make_camera,
+                                     project,
+)
 from hurex_mj.video.writer import video_format
 
-__all__ = ["VideoRecorder", "FrameRenderer", "VideoInfo", "record_run", "record_scenario", "benchmark_render",
-           "benchmark_text", "pma_length", "pma_radius", "pressure_rgba", "tangent_angle", "cable_anchor_angle",
+__all__ = ["DEFAULT_SIZE", "MAX_FPS", "QUALITIES", "VideoRecorder", "FrameRenderer", "VideoInfo", "record_run",
+           "record_scenario", "benchmark_render", "benchmark_text", "pma_length", "pma_radius", "pressure_rgba", "tangent_angle", "cable_anchor_angle",
            "project", "frames_due", "gl_available", "camera_names", "make_camera", "VIRTUAL_CAMERAS", "parse_size",
            "video_format", "check_options", "add_decorations", "pma_segment", "cable_path", "ghost_pose",
            "reference_curve"]
