@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 from hurex_mj.core import conventions
 from hurex_mj.core.fields import Field, FieldError, InputError, check_declared, declare, declared
@@ -80,148 +81,19 @@ def _check_knee_range(kind: str, low: float, high: float) -> None:
                          f"the twin's knee range {allowed}: reduce the amplitude or the offset")
 
 
-class _Reference:
-    """Common sampling and checks: knee from ``self.knee.derivatives``, hip from ``self.hip``."""
+def _accepts_old_names(cls: type) -> type:
+    """Let the constructor take the 0.1 option names too (with a DeprecationWarning), until 0.3."""
+    init = cls.__init__
 
-    knee: object
-    hip: object
+    def __init__(self, *args, **options):
+        options, notes = renamed_options(cls.kind, options)
+        for note in notes:
+            warnings.warn(note, DeprecationWarning, stacklevel=2)
+        init(self, *args, **options)
 
-    def sample(self, t: float) -> ReferenceSample:
-        angle, velocity, acceleration, jerk = self.knee.derivatives(t)
-        hip_angle, hip_velocity, hip_acceleration, hip_jerk = self.hip.derivatives(t)
-        return ReferenceSample(angle=angle, velocity=velocity, acceleration=acceleration, jerk=jerk,
-                               hip_angle=hip_angle, hip_velocity=hip_velocity,
-                               hip_acceleration=hip_acceleration, hip_jerk=hip_jerk)
-
-    def _hold_hip(self, hip_flexion_deg: float) -> float:
-        """Check the declared options, hold the hip at `hip_flexion_deg`; returns theta_h, rad."""
-        check_declared(self)
-        theta_h = conventions.hip_from_flexion(hip_flexion_deg)
-        object.__setattr__(self, "hip", Constant(theta_h))
-        return theta_h
-
-    def _oscillate(self, kind: str, offset_deg: float, amplitude_deg: float) -> tuple[float, float]:
-        """(centre, amplitude), rad, of an oscillation about hanging + offset, checked
-        against the knee range; the hip is held at the reference's hip flexion."""
-        theta_h = self._hold_hip(self.hip_flexion_deg)
-        centre = conventions.hanging_knee(theta_h) + offset_deg * _DEG
-        amplitude = amplitude_deg * _DEG
-        _check_knee_range(kind, centre - amplitude, centre + amplitude)
-        return centre, amplitude
-
-
-@dataclass(frozen=True)
-class SineReference(_Reference):
-    """theta_k = hanging + offset + A sin(2 pi t / period + phase), hip held still.
-
-    The paper's experiment (section 5): 10 deg amplitude, 20 s period, three cycles,
-    about the hanging position (theta_k + theta_h = 0).
-    """
-
-    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude (paper section 5: 10 deg)")
-    period_s: float = declare(20.0, _LENGTH, "period (paper section 5: 20 s)")
-    cycles: float = declare(3.0, _CYCLES, "number of periods (run length = cycles x period)")
-    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
-    phase_deg: float = declare(0.0, Field("deg", -360.0, 360.0), "phase at t = 0")
-    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
-    knee: Sine = field(init=False, repr=False)
-    hip: Constant = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        centre, amplitude = self._oscillate("sine", self.offset_deg, self.amplitude_deg)
-        object.__setattr__(self, "knee", Sine(amplitude=amplitude, period=self.period_s, offset=centre,
-                                              phase=self.phase_deg * _DEG))
-
-    @property
-    def duration(self) -> float:
-        return self.cycles * self.period_s
-
-
-@dataclass(frozen=True)
-class StepReference(_Reference):
-    """A smoothed step of the knee: from `initial_deg` to `initial_deg + amplitude_deg`
-    (both relative to hanging), starting at `start_s`, rising in `rise_time_s` (C3
-    polynomial, see :class:`~hurex_mj.tasks.trajectories.SmoothStep`), then held for `hold_s`."""
-
-    amplitude_deg: float = declare(10.0, Field("deg", -80.0, 80.0, "within the knee's joint limit"), "step height")
-    rise_time_s: float = declare(0.5, Field("s", 0.0, 60.0, low_open=True), "rise time of the C3 step")
-    start_s: float = declare(1.0, _TIME, "when the step starts")
-    hold_s: float = declare(3.5, _TIME, "how long the end angle is held")
-    initial_deg: float = declare(0.0, _ANGLE, "angle before the step, relative to hanging")
-    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
-    knee: SmoothStep = field(init=False, repr=False)
-    hip: Constant = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        theta_h = self._hold_hip(self.hip_flexion_deg)
-        start = conventions.hanging_knee(theta_h) + self.initial_deg * _DEG
-        end = start + self.amplitude_deg * _DEG
-        _check_knee_range("step", min(start, end), max(start, end))
-        object.__setattr__(self, "knee", SmoothStep(start, end - start, self.start_s, self.rise_time_s))
-
-    @property
-    def duration(self) -> float:
-        return self.start_s + self.rise_time_s + self.hold_s
-
-
-@dataclass(frozen=True)
-class ChirpReference(_Reference):
-    """A linear chirp of the knee about hanging + `offset_deg`: `amplitude_deg`, frequency
-    from `start_frequency_hz` to `end_frequency_hz` over `duration_s`; hip held still."""
-
-    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude")
-    start_frequency_hz: float = declare(0.05, Field("Hz", 0.0, 10.0), "frequency at t = 0")
-    end_frequency_hz: float = declare(0.5, Field("Hz", 0.0, 10.0), "frequency at the end of the sweep")
-    duration_s: float = declare(60.0, _LENGTH, "sweep time (and the run's default length)")
-    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
-    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
-    knee: Chirp = field(init=False, repr=False)
-    hip: Constant = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        centre, amplitude = self._oscillate("chirp", self.offset_deg, self.amplitude_deg)
-        object.__setattr__(self, "knee", Chirp(amplitude, centre, self.start_frequency_hz, self.end_frequency_hz,
-                                               self.duration_s))
-
-    @property
-    def duration(self) -> float:
-        return self.duration_s
-
-
-@dataclass(frozen=True)
-class GaitReference(_Reference):
-    """Hip and knee of the measured mean gait (Olshen et al. 1989, see :mod:`hurex_mj.tasks.gait`).
-
-    Both are `harmonics`-harmonic Fourier fits of the across-subject means, played with a
-    stride of `stride_period_s` from the gait phase `phase` (0 = heel strike), converted
-    to the twin's convention by :mod:`hurex_mj.core.conventions`. `knee_scale` scales the
-    knee excursion about its mean (1 = the measured gait), for gentler exercises.
-    """
-
-    stride_period_s: float = declare(1.1, Field("s", 0.5, 60.0, "walking (about 1.1 s) to the slow trainer"),
-                                     "stride period")
-    cycles: float = declare(10.0, Field("strides", 0.0, 1000.0, low_open=True), "number of strides")
-    harmonics: int = declare(gait.DEFAULT_HARMONICS, Field("", 1, 9, "the 20 data points fit up to 9",
-                                                           integer=True), "harmonics of the Fourier fit")
-    phase: float = declare(0.0, Field("cycles", 0.0, 1.0), "gait phase at t = 0 (0 = heel strike)")
-    knee_scale: float = declare(1.0, Field("-", 0.0, 1.0, low_open=True), "knee excursion about its mean")
-    knee: Fourier = field(init=False, repr=False)
-    hip: Fourier = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        check_declared(self)
-        hip, knee = gait.twin_trajectories(self.stride_period_s, self.harmonics, self.phase)
-        if self.knee_scale != 1.0:
-            knee = knee.scaled(self.knee_scale, about_mean=True)
-        object.__setattr__(self, "knee", knee)
-        object.__setattr__(self, "hip", hip)
-
-    @property
-    def duration(self) -> float:
-        return self.cycles * self.stride_period_s
-
-
-REFERENCES = {"sine": SineReference, "step": StepReference, "chirp": ChirpReference, "gait": GaitReference}
+    __init__.__doc__, __init__.__wrapped__ = init.__doc__, init
+    cls.__init__ = __init__
+    return cls
 
 #: 0.1 option names -> their unit-suffixed 0.2 names (accepted until 0.3).
 DEPRECATED_OPTIONS = {
@@ -262,6 +134,173 @@ def _lookup(kind: str) -> type:
         return REFERENCES[kind]
     except (KeyError, TypeError):
         raise InputError(f"unknown reference kind {kind!r}; valid kinds: {', '.join(REFERENCES)}") from None
+
+
+class _Reference:
+    """Common sampling and checks: knee from ``self.knee.derivatives``, hip from ``self.hip``."""
+
+    knee: object
+    hip: object
+    #: The kind's name in :data:`REFERENCES` (for its 0.1 option names).
+    kind: ClassVar[str] = ""
+
+    def __getattr__(self, name: str) -> object:
+        """The 0.1 attribute names (``period``, ``stride_period`` ...), until 0.3."""
+        new = DEPRECATED_OPTIONS.get(type(self).kind, {}).get(name)
+        if new is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        warnings.warn(f"{name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)", DeprecationWarning,
+                      stacklevel=2)
+        return getattr(self, new)
+
+    def sample(self, t: float) -> ReferenceSample:
+        angle, velocity, acceleration, jerk = self.knee.derivatives(t)
+        hip_angle, hip_velocity, hip_acceleration, hip_jerk = self.hip.derivatives(t)
+        return ReferenceSample(angle=angle, velocity=velocity, acceleration=acceleration, jerk=jerk,
+                               hip_angle=hip_angle, hip_velocity=hip_velocity,
+                               hip_acceleration=hip_acceleration, hip_jerk=hip_jerk)
+
+    def _hold_hip(self, hip_flexion_deg: float) -> float:
+        """Check the declared options, hold the hip at `hip_flexion_deg`; returns theta_h, rad."""
+        check_declared(self)
+        theta_h = conventions.hip_from_flexion(hip_flexion_deg)
+        object.__setattr__(self, "hip", Constant(theta_h))
+        return theta_h
+
+    def _oscillate(self, kind: str, offset_deg: float, amplitude_deg: float) -> tuple[float, float]:
+        """(centre, amplitude), rad, of an oscillation about hanging + offset, checked
+        against the knee range; the hip is held at the reference's hip flexion."""
+        theta_h = self._hold_hip(self.hip_flexion_deg)
+        centre = conventions.hanging_knee(theta_h) + offset_deg * _DEG
+        amplitude = amplitude_deg * _DEG
+        _check_knee_range(kind, centre - amplitude, centre + amplitude)
+        return centre, amplitude
+
+
+@_accepts_old_names
+@dataclass(frozen=True)
+class SineReference(_Reference):
+    """theta_k = hanging + offset + A sin(2 pi t / period + phase), hip held still.
+
+    The paper's experiment (section 5): 10 deg amplitude, 20 s period, three cycles,
+    about the hanging position (theta_k + theta_h = 0).
+    """
+
+    kind: ClassVar[str] = "sine"
+
+    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude (paper section 5: 10 deg)")
+    period_s: float = declare(20.0, _LENGTH, "period (paper section 5: 20 s)")
+    cycles: float = declare(3.0, _CYCLES, "number of periods (run length = cycles x period)")
+    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
+    phase_deg: float = declare(0.0, Field("deg", -360.0, 360.0), "phase at t = 0")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
+    knee: Sine = field(init=False, repr=False)
+    hip: Constant = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        centre, amplitude = self._oscillate("sine", self.offset_deg, self.amplitude_deg)
+        object.__setattr__(self, "knee", Sine(amplitude=amplitude, period=self.period_s, offset=centre,
+                                              phase=self.phase_deg * _DEG))
+
+    @property
+    def duration(self) -> float:
+        return self.cycles * self.period_s
+
+
+@_accepts_old_names
+@dataclass(frozen=True)
+class StepReference(_Reference):
+    """A smoothed step of the knee: from `initial_deg` to `initial_deg + amplitude_deg`
+    (both relative to hanging), starting at `start_s`, rising in `rise_time_s` (C3
+    polynomial, see :class:`~hurex_mj.tasks.trajectories.SmoothStep`), then held for `hold_s`."""
+
+    kind: ClassVar[str] = "step"
+
+    amplitude_deg: float = declare(10.0, Field("deg", -80.0, 80.0, "within the knee's joint limit"), "step height")
+    rise_time_s: float = declare(0.5, Field("s", 0.0, 60.0, low_open=True), "rise time of the C3 step")
+    start_s: float = declare(1.0, _TIME, "when the step starts")
+    hold_s: float = declare(3.5, _TIME, "how long the end angle is held")
+    initial_deg: float = declare(0.0, _ANGLE, "angle before the step, relative to hanging")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
+    knee: SmoothStep = field(init=False, repr=False)
+    hip: Constant = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        theta_h = self._hold_hip(self.hip_flexion_deg)
+        start = conventions.hanging_knee(theta_h) + self.initial_deg * _DEG
+        end = start + self.amplitude_deg * _DEG
+        _check_knee_range("step", min(start, end), max(start, end))
+        object.__setattr__(self, "knee", SmoothStep(start, end - start, self.start_s, self.rise_time_s))
+
+    @property
+    def duration(self) -> float:
+        return self.start_s + self.rise_time_s + self.hold_s
+
+
+@_accepts_old_names
+@dataclass(frozen=True)
+class ChirpReference(_Reference):
+    """A linear chirp of the knee about hanging + `offset_deg`: `amplitude_deg`, frequency
+    from `start_frequency_hz` to `end_frequency_hz` over `duration_s`; hip held still."""
+
+    kind: ClassVar[str] = "chirp"
+
+    amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude")
+    start_frequency_hz: float = declare(0.05, Field("Hz", 0.0, 10.0), "frequency at t = 0")
+    end_frequency_hz: float = declare(0.5, Field("Hz", 0.0, 10.0), "frequency at the end of the sweep")
+    duration_s: float = declare(60.0, _LENGTH, "sweep time (and the run's default length)")
+    offset_deg: float = declare(0.0, _ANGLE, "centre, relative to the hanging position")
+    hip_flexion_deg: float = declare(0.0, _HIP, "hip held at this anatomical flexion")
+    knee: Chirp = field(init=False, repr=False)
+    hip: Constant = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        centre, amplitude = self._oscillate("chirp", self.offset_deg, self.amplitude_deg)
+        object.__setattr__(self, "knee", Chirp(amplitude, centre, self.start_frequency_hz, self.end_frequency_hz,
+                                               self.duration_s))
+
+    @property
+    def duration(self) -> float:
+        return self.duration_s
+
+
+@_accepts_old_names
+@dataclass(frozen=True)
+class GaitReference(_Reference):
+    """Hip and knee of the measured mean gait (Olshen et al. 1989, see :mod:`hurex_mj.tasks.gait`).
+
+    Both are `harmonics`-harmonic Fourier fits of the across-subject means, played with a
+    stride of `stride_period_s` from the gait phase `phase` (0 = heel strike), converted
+    to the twin's convention by :mod:`hurex_mj.core.conventions`. `knee_scale` scales the
+    knee excursion about its mean (1 = the measured gait), for gentler exercises.
+    """
+
+    kind: ClassVar[str] = "gait"
+
+    stride_period_s: float = declare(1.1, Field("s", 0.5, 60.0, "walking (about 1.1 s) to the slow trainer"),
+                                     "stride period")
+    cycles: float = declare(10.0, Field("strides", 0.0, 1000.0, low_open=True), "number of strides")
+    harmonics: int = declare(gait.DEFAULT_HARMONICS, Field("", 1, 9, "the 20 data points fit up to 9",
+                                                           integer=True), "harmonics of the Fourier fit")
+    phase: float = declare(0.0, Field("cycles", 0.0, 1.0), "gait phase at t = 0 (0 = heel strike)")
+    knee_scale: float = declare(1.0, Field("-", 0.0, 1.0, low_open=True), "knee excursion about its mean")
+    knee: Fourier = field(init=False, repr=False)
+    hip: Fourier = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_declared(self)
+        hip, knee = gait.twin_trajectories(self.stride_period_s, self.harmonics, self.phase)
+        if self.knee_scale != 1.0:
+            knee = knee.scaled(self.knee_scale, about_mean=True)
+        object.__setattr__(self, "knee", knee)
+        object.__setattr__(self, "hip", hip)
+
+    @property
+    def duration(self) -> float:
+        return self.cycles * self.stride_period_s
+
+
+REFERENCES = {"sine": SineReference, "step": StepReference, "chirp": ChirpReference, "gait": GaitReference}
 
 
 def make_reference(kind: str, **options) -> _Reference:

@@ -177,3 +177,15 @@ def test_deprecated_option_names_still_work_with_a_warning(kind, old, new, value
     assert ref == make_reference(kind, **{new: value})
     with pytest.raises(ValueError, match="not both"):
         make_reference(kind, **{old: value, new: value})
+
+
+def test_the_classes_take_and_answer_the_0_1_names_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="period"):
+        ref = SineReference(period=12.0)
+    assert ref == SineReference(period_s=12.0)
+    with pytest.warns(DeprecationWarning, match="stride_period"):
+        assert GaitReference(stride_period_s=3.0).stride_period == 3.0
+    with pytest.warns(DeprecationWarning, match="start_time"):
+        assert StepReference(start_time=2.0).start_s == 2.0
+    with pytest.raises(AttributeError):
+        SineReference().no_such_option
