@@ -230,3 +230,33 @@ def plot_open_loop(rows: Sequence[Sequence[float]], path: Path | str) -> Path:
     axes[1].legend()
     axes[2].legend()
     return save_figure(figure, path)
+
+
+def plot_gain_study(rows: Sequence[Mapping[str, Any]], path: Path | str, accurate_deg: float,
+                    robust_deg: float) -> Path:
+    """The noise claim's gain study: against the feedback-gain scaling, each controller's RMSE
+    under noise and its noise-induced part (left), its worst RMSE under a +-50 % model error
+    (middle) and its air on the noise run (right)."""
+    scales = np.array([r["scale"] for r in rows])
+    figure = Figure(figsize=(12.0, 3.8), layout="constrained")
+    noise_ax, robust_ax, air_ax = figure.subplots(1, 3)
+    for key, name, colour in (("pid", "PID", "C0"), ("ff", "FF+PID", "C1")):
+        noise_ax.plot(scales, [r[f"{key}_noise_deg"] for r in rows], "o-", color=colour, label=f"{name}: RMSE")
+        noise_ax.plot(scales, [r[f"{key}_noise_induced_deg"] for r in rows], "s--", color=colour,
+                      label=f"{name}: noise-induced part")
+        robust_ax.plot(scales, [r[f"{key}_robust_max_deg"] for r in rows], "o-", color=colour, label=name)
+        air_ax.plot(scales, [r[f"{key}_noise_air_g"] for r in rows], "o-", color=colour, label=name)
+    noise_ax.axhline(accurate_deg, color="k", linestyle=":", linewidth=0.8, label=f"accurate ({accurate_deg:g} deg)")
+    robust_ax.axhline(robust_deg, color="k", linestyle=":", linewidth=0.8, label=f"target ({robust_deg:g} deg)")
+    noise_ax.set_title("0.5 deg encoder noise")
+    robust_ax.set_title("worst of +-50 % mass / friction")
+    air_ax.set_title("air, noise run")
+    noise_ax.set_ylabel("knee RMSE (deg)")
+    robust_ax.set_ylabel("knee RMSE (deg)")
+    air_ax.set_ylabel("air (g)")
+    for ax in (noise_ax, robust_ax, air_ax):
+        ax.set_xscale("log")
+        ax.set_xlabel("feedback gains (x the defaults)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    return save_figure(figure, path)

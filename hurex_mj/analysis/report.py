@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from hurex_mj import __version__
+from hurex_mj.analysis.claims import audit, claims_table, figure_caption, gain_study_sentence
 from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, REVERSAL_DEADBAND, SATURATION_DUTY
 from hurex_mj.analysis.plots import plot_comparison, plot_saturation
 from hurex_mj.analysis.records import controller_label as label
@@ -186,6 +187,8 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     if paper:
         roles = {s.name: s.role for s in paper}
         records = [r for r in result.records if r["scenario"] in roles]
+        sections += _claims_sections(out_dir, roles, result.records, getattr(result, "gain_study", None) or [],
+                                     {s.name: s.figure for s in paper})
         sections += _paper_sections(out_dir, roles, controllers, records)
     else:
         sections.append("## The paper set\n\nNot run (`--set extended`): no targets were checked.")
@@ -210,6 +213,35 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         "## Versions", _versions(),
     ]
     return "\n\n".join(s for s in sections if s) + "\n"
+
+
+def _claims_sections(out_dir: Path, roles: dict[str, str | None], records: Sequence[dict[str, Any]],
+                     study: Sequence[dict[str, Any]], paper_figures: dict[str, str] | None = None) -> list[str]:
+    """The paper's claims with the twin's measurements and verdicts, and the gain study."""
+    sections = ["## Claims", "Each claim of the paper's sections 5 and 6, the twin's measurement, the comparison the "
+                "claim implies and a verdict computed from this report's records (thresholds in "
+                "`hurex_mj/analysis/claims.py`).", claims_table(audit(records, roles, study))]
+    figures = []
+    for scenario, figure in (paper_figures or {}).items():
+        caption = figure_caption(figure, scenario, records)
+        if caption and (out_dir / scenario / "comparison.png").exists():
+            figures.append(f"{caption}\n\n![{figure}, twin]({scenario}/comparison.png)")
+    if figures:
+        sections += ["### The paper's figures on the twin", "\n\n".join(figures)]
+    if study:
+        lines = ["| gains (x default) | PID RMSE noise (deg) | FF+PID RMSE noise (deg) | PID noise-induced (deg) | "
+                 "FF+PID noise-induced (deg) | PID worst +-50 % (deg) | FF+PID worst +-50 % (deg) | PID air (g) | "
+                 "FF+PID air (g) |", "|" + "---|" * 9]
+        for r in study:
+            lines.append(f"| {r['scale']:g} | {r['pid_noise_deg']:.3f} | {r['ff_noise_deg']:.3f} | "
+                         f"{r['pid_noise_induced_deg']:.3f} | {r['ff_noise_induced_deg']:.3f} | "
+                         f"{r['pid_robust_max_deg']:.3f} | {r['ff_robust_max_deg']:.3f} | {r['pid_noise_air_g']:.3f} | "
+                         f"{r['ff_noise_air_g']:.3f} |")
+        figure = "![gain study](gain_study.png)" if (out_dir / "gain_study.png").exists() else ""
+        sections += ["### Gain study of the noise claim", "Both controllers with their impedance gains (stiffness, "
+                     "damping, integral gain) scaled, on the nominal, noise and +-50 % runs (`gain_study.json`). "
+                     + gain_study_sentence(study), "\n".join(lines), figure]
+    return sections
 
 
 def _paper_sections(out_dir: Path, roles: dict[str, str | None], controllers: Sequence[str],

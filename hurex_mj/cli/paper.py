@@ -43,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run only this scenario (name or path; repeatable; default: every scenario of --set); "
                              "with --set, it must belong to that set")
     parser.add_argument("--no-figures", action="store_true", help="skip every PNG figure")
+    parser.add_argument("--no-gain-study", action="store_true",
+                        help="skip the gain study of the noise claim (both controllers at 0.1-1x the feedback gains "
+                             "on the nominal, noise and +-50 %% runs)")
     parser.add_argument("--video", action="store_true",
                         help="also render each run to <out>/<scenario>/<controller>/video.mp4 (each run is "
                              "simulated once, while rendering; needs an OpenGL context: MUJOCO_GL=egl)")
@@ -61,7 +64,7 @@ def handle(args: argparse.Namespace) -> int:
     try:
         result = run_paper(args.out, duration=args.duration, workers=args.workers, scenarios=args.scenarios,
                            figures=not args.no_figures, command=command_line(args.argv), sets=args.set_name,
-                           video=video)
+                           video=video, with_gain_study=not args.no_gain_study)
     except VideoUnavailable as exc:
         hint = ("EGL needs libEGL with a Mesa or GPU driver" if os.environ.get("MUJOCO_GL") == "egl"
                 else "on a headless machine set MUJOCO_GL=egl")

@@ -26,11 +26,14 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence, TextIO
 
 from hurex_mj.analysis import report
+from hurex_mj.analysis.claims import ACCURATE_DEG, ROBUST_DEG
 from hurex_mj.analysis.metrics import json_safe
+from hurex_mj.analysis.plots import plot_gain_study
 from hurex_mj.analysis.records import index_runs
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.files import writable_folder, write_json
+from hurex_mj.experiments import gain_study
 from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_job
 from hurex_mj.experiments.sets import select_scenarios
 from hurex_mj.sim.scenario import load_scenario
@@ -50,6 +53,8 @@ class PaperResult:
     video: VideoSettings | None = None
     #: Earlier records of the output folder's metrics.json kept because this run did not redo them.
     kept_earlier: int = 0
+    #: The gain study's rows (:func:`hurex_mj.experiments.gain_study.summarise`), when it ran.
+    gain_study: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -110,7 +115,8 @@ def _reject_name_clashes(scenarios: Sequence[Any]) -> None:
 def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: int = 1,
               scenarios: Sequence[str] | None = None, controllers: Sequence[str] = PAPER_CONTROLLERS,
               figures: bool = True, command: str = "", stream: TextIO | None | object = STDERR,
-              sets: str | None = None, video: VideoSettings | None = None) -> PaperResult:
+              sets: str | None = None, video: VideoSettings | None = None,
+              with_gain_study: bool = True) -> PaperResult:
     """Run the paper set and the extended set (`sets`: "paper", "extended" or "all", the
     default; or `scenarios`, see :func:`select_scenarios`) with `controllers`; write every
     run, metrics.json and REPORT.md.
@@ -151,6 +157,8 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
         result.kept_earlier = len(merged) - len(result.records)
         write_json(out_dir / "metrics.json", merged)
         write_json(out_dir / "failures.json", result.failures)
+    if with_gain_study:
+        _run_gain_study(result, loaded, duration, workers, figures, stream)
     if figures:
         report.write_comparisons(out_dir, loaded, controllers, result.records)
         report.write_saturation_figures(out_dir, loaded, controllers, result.records, set_names)
@@ -160,6 +168,21 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     _say(stream, f"done in {result.elapsed_s:.1f} s: {len(result.records)} runs ok, {len(result.failures)} failed; "
                  f"report {result.report}")
     return result
+
+
+def _run_gain_study(result: PaperResult, loaded: Sequence[Any], duration: float | None, workers: int,
+                    figures: bool, stream: TextIO | None) -> None:
+    """The noise claim's gain study, when the paper set's nominal, noise and robustness runs are here."""
+    roles = {s.name: s.role for s in loaded if s.role in ("nominal", "noise", "robustness")}
+    if not {"nominal", "noise", "robustness"} <= set(roles.values()):
+        return
+    tic = time.perf_counter()
+    runs = gain_study.run_gain_study([s for s in loaded if s.name in roles], duration, workers)
+    result.gain_study = gain_study.summarise(runs, roles)
+    write_json(result.out_dir / "gain_study.json", {"runs": runs, "rows": result.gain_study})
+    if figures:
+        plot_gain_study(result.gain_study, result.out_dir / "gain_study.png", ACCURATE_DEG, ROBUST_DEG)
+    _say(stream, f"gain study: {len(runs)} runs in {time.perf_counter() - tic:.1f} s")
 
 
 def _outcomes(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:
