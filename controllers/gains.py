@@ -27,7 +27,8 @@ ANTI_WINDUP = ("back_calculation", "conditional", "none")
 class FeedbackGains:
     """Impedance, force-split, force-PID and estimator settings (see the module docstring)."""
 
-    sample_time: float = declare(0.01, Field("s", source="paper: the 100 Hz CompactRIO", **_POSITIVE),
+    sample_time: float = declare(0.01, Field("s", 0.0, 1.0, "paper: the 100 Hz CompactRIO; a knee needs at least "
+                                             "1 Hz (its mechanical time constant J/B is 27 ms)", low_open=True),
                                  "controller period")
     stiffness: float = declare(30.0, Field("N m/rad", 0.0, math.inf, _TUNED), "impedance stiffness K")
     damping: float = declare(2.0, Field("N m s/rad", 0.0, math.inf, _TUNED), "impedance damping D")

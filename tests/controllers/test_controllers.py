@@ -570,3 +570,8 @@ def test_the_estimator_is_not_fed_accelerations_no_knee_can_have():
     for _ in range(5):
         raw.update(0.0, 1.0e5)
     assert abs(raw.velocity) > 100.0 * abs(fast.estimator.velocity)  # what the bound spares the estimate
+
+
+def test_a_controller_period_beyond_a_second_is_rejected():
+    with pytest.raises(ValueError, match=r"sample_time.*\(0, 1\] s"):
+        make_controller("pid", sample_time=1e300)
