@@ -1,8 +1,8 @@
 """The paper's claims (sections 5 and 6) audited against the run records: measurement, comparison, verdict.
 
-Every verdict is computed from the records (and the gain study's, when it ran), with
-the thresholds below, so a change of the twin that moves a number across one changes the
-verdict. Paper: McDaid et al., HuREx, sections 5 (Figs 6-11) and 6; eq 11.
+Every verdict of a measured claim is computed from the records (and the gain study's,
+when it ran), with the thresholds below, so a change of the twin that moves a number
+across one changes the verdict; eq 11's is computed from the equation itself. Paper: McDaid et al., HuREx, sections 5 (Figs 6-11) and 6; eq 11.
 """
 
 from __future__ import annotations
@@ -80,12 +80,19 @@ def noise_claim(by: Mapping, nominal: str | None, noise: str | None, study: Sequ
     induced = {c: noise_induced_deg(*values[c]) for c in values}
     ratio = induced["pid"] / induced["ff_pid"] if induced["ff_pid"] > 0 else math.inf
     ff_accurate, ff_better = values["ff_pid"][0] <= ACCURATE_DEG, values["ff_pid"][0] < values["pid"][0]
-    if ratio >= CLEAR_RATIO and ff_accurate:
-        verdict, why = REPRODUCED, "the noise adds much more error to PID than to FF+PID."
+    pid_severe = values["pid"][0] >= CLEAR_RATIO * values["pid"][1] or values["pid"][0] > ACCURATE_DEG
+    if ratio >= CLEAR_RATIO and ff_accurate and pid_severe:
+        verdict, why = REPRODUCED, "the noise adds much more error to PID than to FF+PID, and PID suffers."
     elif ff_better:
         verdict = PARTLY
-        why = (f"FF+PID stays better in total, but the noise adds about as much error to both ({ratio:.2f}x): it "
-               "enters through the same feedback, so the feed-forward does not shield the loop from it.")
+        if ratio >= CLEAR_RATIO:
+            why = (f"the noise adds {ratio:.1f}x more error to PID, but PID is not severely affected (RMSE "
+                   f"{values['pid'][1]:.3f} -> {values['pid'][0]:.3f} deg).")
+        elif ratio >= 1.0 / CLEAR_RATIO:
+            why = (f"FF+PID stays better in total, but the noise adds about as much error to both ({ratio:.2f}x): it "
+                   "enters through the same feedback, so the feed-forward does not shield the loop from it.")
+        else:
+            why = f"FF+PID stays better in total, though the noise adds more error to it ({ratio:.2f}x)."
     else:
         verdict, why = NOT_REPRODUCED, "with noise FF+PID is not better than PID."
     why += " " + gain_study_sentence(study)
@@ -155,11 +162,14 @@ def eq11_claim(radius: float = 0.02, mean_force: float = 300.0, torque: float = 
 
 def gain_study_sentence(study: Sequence[Mapping]) -> str:
     """Whether, at some scaling of the feedback gains, FF+PID stays accurate under noise where
-    PID does not while the robustness target holds (the paper's own explanation)."""
+    PID does not, the noise adding clearly more error to PID, while the robustness target
+    holds (the paper's own explanation)."""
     if not study:
         return ""
     holds = [row["scale"] for row in study if row.get("ff_noise_deg") is not None
-             and row["ff_noise_deg"] <= ACCURATE_DEG < row["pid_noise_deg"] and row["ff_robust_max_deg"] <= ROBUST_DEG]
+             and row["ff_noise_deg"] <= ACCURATE_DEG < row["pid_noise_deg"]
+             and row["pid_noise_induced_deg"] >= CLEAR_RATIO * row["ff_noise_induced_deg"]
+             and row["ff_robust_max_deg"] <= ROBUST_DEG]
     if holds:
         return (f"Gain study: with the feedback gains at {min(holds):g}x, FF+PID stays accurate under noise where PID "
                 f"does not, and the +-50 % target holds: the paper's reading needs lower feedback gains.")

@@ -160,7 +160,8 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     kept = int(getattr(result, "kept_earlier", 0) or 0)
     if kept:
         horizon += (f"  \nThis report covers the runs of this command only; `metrics.json` also keeps {kept} "
-                    "earlier record(s) of runs it did not redo (each record has its own `duration_s`).")
+                    "earlier record(s) of runs it did not redo or that failed this time (each record has its own "
+                    "`duration_s`).")
     video = getattr(result, "video", None)
     video_line = (f"  \nVideos: {video.size[0]}x{video.size[1]} at {video.fps:g} fps, camera `{video.camera}`; each "
                   "run was simulated once, while rendering, and its metrics and figures come from that run."

@@ -80,7 +80,7 @@ def run_command(argv: Sequence[str]) -> int:
     except PhysicallyImpossibleState as exc:
         print(f"{PROG}: physically impossible state: {exc}", file=sys.stderr)
         return EXIT_IMPOSSIBLE
-    except (InputError, FileNotFoundError) as exc:  # the user's input: one line
+    except InputError as exc:  # the user's input (a bad value, a missing file): one line
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except CommandFailed as exc:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from hurex_mj.cli.common import EXIT_OK, Command
-from hurex_mj.core.fields import InputError
+from hurex_mj.core.fields import InputError, MissingInput
 from hurex_mj.core.files import write_text
 from hurex_mj.physics.params import parameter_table
 from hurex_mj.sim.scenario import load_scenario, shipped_scenarios
@@ -41,7 +41,7 @@ def with_parameters(text: str) -> str:
 
 def _update(path: Path, rewrite) -> int:
     if not path.is_file():
-        raise FileNotFoundError(f"--update: {path} is not a file")
+        raise MissingInput(f"--update: {path} is not a file")
     write_text(path, rewrite(path.read_text(encoding="utf-8")))
     print(f"updated {path}")
     return EXIT_OK

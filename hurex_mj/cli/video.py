@@ -87,7 +87,7 @@ def handle(args: argparse.Namespace) -> int:
         info = record_scenario(args.scenario, args.controller, args.out, duration=args.duration, fps=args.fps,
                                camera=args.camera, size=size, quality=args.quality,
                                progress=progress_bar("rendering"))
-    except (InputError, FileNotFoundError) as exc:
+    except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except PhysicallyImpossibleState as exc:

@@ -35,6 +35,11 @@ class InputError(ValueError):
     reports it in one line with exit status 2. Any other exception is an internal error."""
 
 
+class MissingInput(InputError, FileNotFoundError):
+    """A file or scenario the user named does not exist (a user error, exit 2; an internal
+    FileNotFoundError is not one)."""
+
+
 class FieldError(InputError):
     """A value outside what its declaration allows. ``field`` is the name as the user wrote
     it (e.g. ``plant.shank_mass_kg``), ``value`` the value given, ``allowed`` the allowed set."""
@@ -303,5 +308,5 @@ def spec_table(rows: Iterable[tuple[str, Spec, Any, str]], name_header: str = "k
     return "\n".join(lines)
 
 
-__all__ = ["InputError", "Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
+__all__ = ["InputError", "MissingInput", "Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
            "range_text", "declare", "declared", "check_declared", "require", "defaults", "spec_table", "unknown_names"]

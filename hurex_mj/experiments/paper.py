@@ -157,32 +157,53 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
         result.kept_earlier = len(merged) - len(result.records)
         write_json(out_dir / "metrics.json", merged)
         write_json(out_dir / "failures.json", result.failures)
-    if with_gain_study:
-        _run_gain_study(result, loaded, duration, workers, figures, stream)
     if figures:
         report.write_comparisons(out_dir, loaded, controllers, result.records)
         report.write_saturation_figures(out_dir, loaded, controllers, result.records, set_names)
     result.elapsed_s = time.perf_counter() - tic
+    # The report of the runs first, so an interrupted or failing gain study leaves a report
+    # that matches metrics.json; then again with the study.
     result.report = report.write_report(out_dir, loaded, controllers, result, duration=duration,
                                         command=command, started=started)
+    if with_gain_study and _run_gain_study(result, loaded, duration, workers, figures, stream):
+        result.elapsed_s = time.perf_counter() - tic
+        result.report = report.write_report(out_dir, loaded, controllers, result, duration=duration,
+                                            command=command, started=started)
     _say(stream, f"done in {result.elapsed_s:.1f} s: {len(result.records)} runs ok, {len(result.failures)} failed; "
                  f"report {result.report}")
     return result
 
 
 def _run_gain_study(result: PaperResult, loaded: Sequence[Any], duration: float | None, workers: int,
-                    figures: bool, stream: TextIO | None) -> None:
-    """The noise claim's gain study, when the paper set's nominal, noise and robustness runs are here."""
+                    figures: bool, stream: TextIO | None) -> bool:
+    """The noise claim's gain study, when the paper set's nominal, noise and robustness runs
+    all succeeded; the 1x runs are the paper records themselves. False when it did not run
+    (a failed study run is reported as a failure of the study, not of the paper set)."""
     roles = {s.name: s.role for s in loaded if s.role in ("nominal", "noise", "robustness")}
-    if not {"nominal", "noise", "robustness"} <= set(roles.values()):
-        return
+    done = {(r["scenario"], r["controller"]): r for r in result.records}
+    needed = [(s, c) for s in roles for c in gain_study.CONTROLLERS]
+    if not {"nominal", "noise", "robustness"} <= set(roles.values()) or any(k not in done for k in needed):
+        return False
     tic = time.perf_counter()
-    runs = gain_study.run_gain_study([s for s in loaded if s.name in roles], duration, workers)
+    scales = [s for s in gain_study.SCALES if s != 1.0]
+    try:
+        runs = gain_study.run_gain_study([s for s in loaded if s.name in roles], duration, workers, scales)
+    except Exception as exc:  # the paper runs stand; the study is reported as failed
+        result.failures.append({"scenario": "gain study", "controller": "both", "set": "paper",
+                                "type": type(exc).__name__, "message": str(exc), "physically_impossible": False,
+                                "wall_s": time.perf_counter() - tic, "traceback": ""})
+        write_json(result.out_dir / "failures.json", result.failures)
+        _say(stream, f"gain study FAILED ({type(exc).__name__}): {exc}")
+        return True
+    runs += [{"scenario": s, "controller": c, "scale": 1.0, "rmse_deg": done[(s, c)]["rmse_deg"],
+              "air_used_g": done[(s, c)]["air_used_g"]} for s, c in needed]
     result.gain_study = gain_study.summarise(runs, roles)
     write_json(result.out_dir / "gain_study.json", {"runs": runs, "rows": result.gain_study})
     if figures:
         plot_gain_study(result.gain_study, result.out_dir / "gain_study.png", ACCURATE_DEG, ROBUST_DEG)
-    _say(stream, f"gain study: {len(runs)} runs in {time.perf_counter() - tic:.1f} s")
+    _say(stream, f"gain study: {len(runs) - len(needed)} runs in {time.perf_counter() - tic:.1f} s (the 1x runs are "
+                 "the paper's)")
+    return True
 
 
 def _outcomes(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:

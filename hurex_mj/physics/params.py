@@ -58,10 +58,10 @@ class TwinParams:
         2.0, "bar", 0.0, 10.0,
         "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
         "state is treated as impossible; a fast co-contracted release reaches +1.5 bar")
-    timestep: float = _param(0.001, "s", 0.0, 0.005, "chosen by the convergence study (README); at most 5 ms: the "
-                             "hip drive's explicit PD needs kv dt < 2 (measured: the shipped scenarios run at 5 ms "
-                             "and leave the joint range at 10 ms); it must also divide the controller's period",
-                             low_open=True)
+    timestep: float = _param(0.001, "s", 0.0, 0.0025, "chosen by the convergence study (README); at most 2.5 ms: "
+                             "the hip drive's explicit PD (200 rad/s) needs kv dt well below 2 (measured: all 26 "
+                             "shipped runs pass at 2.5 ms, 7 fail at 5 ms); it must also divide the controller's "
+                             "period", low_open=True)
 
     def __post_init__(self) -> None:
         check_declared(self)  # numpy scalars become plain floats

@@ -96,7 +96,6 @@ class PneumaticCallbacks:
         self._predicted_pressure = [0.0, 0.0]
         self._predicted_for = [-1, -1]  # the step index whose start state was predicted
         self._current_step = -1
-        self._previous: dict[str, Callable | None] = {}
         self._depth = 0
 
     # ---- install / restore ----
@@ -115,7 +114,6 @@ class PneumaticCallbacks:
             if not _OPEN:
                 _BEFORE_TWINS.clear()
                 _BEFORE_TWINS.update(installed_callbacks())
-            self._previous = installed_callbacks()
             _OPEN.append(self)
             install_callbacks(self._own())
         self._depth += 1
@@ -128,9 +126,19 @@ class PneumaticCallbacks:
                 install_callbacks(_OPEN[-1]._own() if _OPEN else dict(_BEFORE_TWINS))
 
     # ---- fall-through for other models ----
+    @staticmethod
+    def _owner(m: mujoco.MjModel, key: str) -> Callable | None:
+        """The callback for a model that is not this twin's: the open twin's it belongs to,
+        else the one installed before the first twin (never a chain of twins, which blocks
+        closed and reopened out of order would turn into a loop)."""
+        for twin in _OPEN:
+            if twin.model is m:
+                return twin._own()[key]
+        return _BEFORE_TWINS.get(key)
+
     def _other_actuator(self, key: str, default: float, m, d, i):
-        previous = self._previous.get(key)
-        return previous(m, d, i) if previous is not None else default
+        other = self._owner(m, key)
+        return other(m, d, i) if other is not None else default
 
     # ---- the physics ----
     def act_dyn(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -177,9 +185,9 @@ class PneumaticCallbacks:
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Hip drive (computed torque) and external knee torques, before the actuation stage."""
         if m is not self.model:
-            previous = self._previous.get("control")
-            if previous is not None:
-                previous(m, d)
+            other = self._owner(m, "control")
+            if other is not None:
+                other(m, d)
             return
         step = int(round((d.time - self.time_origin) / self._dt))
         self._current_step = step  # read by act_dyn, which runs after this in the same forward

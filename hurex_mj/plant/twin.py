@@ -217,7 +217,9 @@ class KneeTwin:
             except Exception:
                 # A callback raised mid-step (e.g. a knee load): keep the step counter
                 # consistent with the time so the twin stays usable after the error.
+                missed = self._callbacks.step_missed  # a raw step this call revealed stays reported
                 self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
+                self._callbacks.step_missed = missed
                 raise
         self._check_integrity()  # the first step of this call may reveal an earlier raw one
         self._check_physical()

@@ -23,7 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from hurex_mj.controllers import make_controller as make_named_controller
-from hurex_mj.core.fields import Choice, FieldError, InputError, Text
+from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
@@ -122,7 +122,7 @@ def resolve(spec: str | Path) -> Path:
             return shipped
     names = ", ".join(p.stem for p in shipped_scenarios())
     what = f"scenario file {spec}" if looks_like_path else f"scenario {spec!r}"
-    raise FileNotFoundError(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")
+    raise MissingInput(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")
 
 
 def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenario:
@@ -188,7 +188,7 @@ def make_reference(scenario: Scenario) -> Any:
     """The scenario's reference object (``sample(t)``, ``hip``, ``duration``)."""
     try:
         return make_named_reference(scenario.reference_kind, **scenario.reference_options)
-    except (TypeError, ValueError) as exc:
+    except InputError as exc:
         raise ScenarioError(f"reference (kind {scenario.reference_kind!r}): {exc}",
                             key=f"reference.{getattr(exc, 'field', '')}") from None
 
@@ -197,7 +197,7 @@ def make_controller(scenario: Scenario, name: str) -> Any:
     """Controller `name` built on the scenario's nominal model with its options."""
     try:
         return make_named_controller(name, nominal=scenario.nominal, **scenario.options_for(name))
-    except (TypeError, ValueError) as exc:
+    except InputError as exc:
         raise ScenarioError(f"controller.{name}: {exc}", key=f"controller.{name}") from None
 
 
@@ -235,7 +235,8 @@ def check_buildable(scenario: Scenario) -> None:
         raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
                             f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
     start = reference.sample(0.0)
-    samples = [reference.sample(float(t)) for t in np.linspace(0.0, duration, 200)]
+    # every 10 ms controller tick (at most 20,000 points): a coarser grid can miss a phase
+    samples = [reference.sample(float(t)) for t in np.linspace(0.0, duration, min(20_000, int(duration / 0.01) + 1))]
     path = [(s.angle, s.hip_angle) for s in samples]
     for patient in (d for d in scenario.disturbances if isinstance(d, PatientKnee)):
         _check_patient(scenario.plant, patient, path)
@@ -255,8 +256,8 @@ def check_buildable(scenario: Scenario) -> None:
 def _check_patient(plant: TwinParams, patient: PatientKnee, path: list[tuple[float, float]]) -> None:
     """ScenarioError when, somewhere on the reference's path of (knee, hip) angles, the
     patient's passive knee torque with gravity needs more than the device can hold there
-    with a PMA at the supply: such a knee pushes the device off the path and through its
-    end stop, whatever the controller does."""
+    with a PMA at the supply: no controller can keep such a knee on the path, and with
+    the strongest patients it is pushed through the device's end stop."""
     g = plant.gravity_coefficient
     for knee, hip in path:
         low, high = cable_torque_limits(plant, knee)

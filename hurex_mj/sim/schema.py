@@ -37,8 +37,8 @@ SUFFIXES: dict[str, tuple[str, float]] = {
 }
 
 #: Scenario name: a plain folder name (it names the run's output folder).
-NAME = Text(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", "letters, digits, '_', '-' and '.', starting with a letter or "
-            "digit, at most 64 characters (it names the output folder)")
+NAME = Text(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", "letters, digits, '_' and '-', starting with a letter or digit, "
+            "at most 64 characters (it names the output folder; no '.', so it never names an output file)")
 #: Tags a scenario file may carry, as dm_control tags its tasks.
 TAGS: dict[str, str] = {
     "paper": "in the paper set (`hurex-mj paper --set paper`)",

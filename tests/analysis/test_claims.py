@@ -40,6 +40,8 @@ def test_the_noise_verdict_follows_the_noise_induced_error():
     # PID's noise-induced part sqrt(0.5^2 - 0.211^2) = 0.45 deg, > 2 x FF+PID's 0.088: the paper's claim
     assert verdicts(records(sine_position_noise__pid=0.5))["Figs 8-9"] == claims.REPRODUCED
     assert verdicts(records(sine_position_noise__ff_pid=0.3))["Figs 8-9"] == claims.NOT_REPRODUCED
+    # a quiet FF+PID alone is not the claim: PID must suffer too
+    assert verdicts(records(sine_position_noise__ff_pid=0.011))["Figs 8-9"] == claims.PARTLY
 
 
 def test_the_robustness_verdict_follows_the_ratio_to_the_nominal_run():
@@ -69,6 +71,9 @@ def test_noise_induced_part_is_the_root_of_the_difference_of_squares():
 
 
 def test_the_gain_study_sentence_finds_a_scaling_where_the_papers_reading_holds():
-    row = {"scale": 0.25, "ff_noise_deg": 0.06, "pid_noise_deg": 0.86, "ff_robust_max_deg": 0.29}
+    row = {"scale": 0.25, "ff_noise_deg": 0.06, "pid_noise_deg": 0.86, "ff_robust_max_deg": 0.29,
+           "pid_noise_induced_deg": 0.4, "ff_noise_induced_deg": 0.05}
     assert "0.25x" in claims.gain_study_sentence([row])
     assert "at no scaling" in claims.gain_study_sentence([{**row, "ff_robust_max_deg": 0.40}])
+    # PID off under noise only because it is off without noise: not the paper's reading
+    assert "at no scaling" in claims.gain_study_sentence([{**row, "pid_noise_induced_deg": 0.06}])

@@ -78,8 +78,14 @@ def test_paper_on_a_tiny_horizon_writes_every_record_and_the_report(tmp_path):
     for fragment in ("RMSE (deg) PID", "RMSE (deg) FF+PID", "## Targets", "| target | required | measured | result |",
                      "nominal_sine/comparison.png", "## Parameters", "`shank_mass`", "## Scenario files",
                      "## Versions", "mujoco", "Duration override", "## Paper set: pneumatic limits",
-                     "valve saturated (%) PID", "at supply (%) FF+PID", "saturation_paper.png"):
+                     "valve saturated (%) PID", "at supply (%) FF+PID", "saturation_paper.png", "## Claims",
+                     "Figs 8-9", "### Gain study of the noise claim", "gain_study.png",
+                     "### The paper's figures on the twin"):
         assert fragment in report, fragment
+    assert report.index("## Claims") < report.index("## Paper set: tracking")  # at the top, after the summary
+    study = json.loads((out / "gain_study.json").read_text())
+    assert [row["scale"] for row in study["rows"]] == [0.1, 0.25, 0.5, 1.0]
+    assert (out / "gain_study.png").is_file()
     assert "## Beyond the paper" not in report
     for entry in PAPER_SET:
         assert (out / entry.scenario / "comparison.png").is_file()
@@ -369,8 +375,9 @@ def test_full_paper_set_meets_the_targets(tmp_path):
     from hurex_mj.experiments import evaluate_targets
 
     out = tmp_path / "paper"
-    result = hurex("paper", "--set", "paper", "--out", str(out))
+    result = hurex("paper", "--set", "paper", "--out", str(out), "--no-gain-study")
     assert result.returncode == 0, result.stderr
+    assert not (out / "gain_study.json").exists()  # --no-gain-study skips the study
     records = json.loads((out / "metrics.json").read_text())
     failed = [r for r in evaluate_targets(records) if not r.passed]
     assert not failed, "\n".join(f"{r.target}: required {r.required}, measured {r.measured}" for r in failed)

@@ -290,3 +290,38 @@ def test_steps_and_forwards_with_the_callbacks_are_not_flagged(clean_callbacks):
             mujoco.mj_step(twin.model, twin.data, nstep=3)
     twin.step((0.1, 0.1), 0.02)
     twin.measure()
+
+
+def test_blocks_reopened_out_of_order_do_not_loop_on_a_third_model(clean_callbacks):
+    """Each twin hands another model to the twin that owns it or to what was there before,
+    never to a chain of twins (which closing and reopening out of order makes circular)."""
+    a, b, c = hurex_mj.KneeTwin(), hurex_mj.KneeTwin(), hurex_mj.KneeTwin()
+    block_a, block_b = a.callbacks(), b.callbacks()
+    block_a.__enter__()
+    block_b.__enter__()
+    block_a.__exit__(None, None, None)
+    with a.callbacks():
+        mujoco.mj_forward(c.model, c.data)  # a third twin's model: no recursion
+        a.step((0.1, 0.0), 0.01)
+    block_b.__exit__(None, None, None)
+    assert mujoco.get_mjcb_act_dyn() is None
+
+
+def test_a_raw_step_is_still_reported_when_a_load_raises_in_the_same_call(clean_callbacks):
+    from hurex_mj.plant.disturbances import ConstantTorque
+
+    class Breaks:
+        def torque(self, t, knee, knee_velocity):
+            if t > 0.0605:
+                raise ValueError("a load fails")
+            return 0.0
+
+    twin = hurex_mj.KneeTwin(knee_loads=[Breaks(), ConstantTorque(0.0)])
+    twin.step((0.5, -0.5), 0.05)
+    with twin.callbacks():
+        mujoco.mj_forward(twin.model, twin.data)
+    mujoco.mj_step(twin.model, twin.data)  # without the callbacks
+    with pytest.raises(ValueError, match="a load fails"):
+        twin.step((0.5, -0.5), 0.02)
+    with pytest.raises(RuntimeError, match="without its pneumatic callbacks"):
+        twin.step((0.5, -0.5), 0.01)

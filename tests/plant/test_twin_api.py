@@ -35,7 +35,7 @@ def test_unknown_parameter_is_named():
     ("valve_area_max", 0.0, "(0, 0.0001]"),
     ("valve_area_max", -1e-6, "(0, 0.0001]"),
     ("shank_mass", math.nan, "(0, 50]"),
-    ("timestep", math.inf, "(0, 0.005]"),
+    ("timestep", math.inf, "(0, 0.0025]"),
 ])
 def test_bad_parameter_names_field_and_range(name, value, range_text):
     with pytest.raises(ValueError) as info:
