@@ -60,9 +60,9 @@ def field_type(spec: Spec, what: str = "a number") -> Callable[[str], Any]:
         try:
             return spec.check("value", value)
         except FieldError as exc:
-            allowed = f"the allowed range {exc.allowed}" if isinstance(spec, Field) else exc.allowed
-            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {allowed}" if not isinstance(spec, Field)
-                                             else f"{text} is outside {allowed}") from None
+            if isinstance(spec, Field):
+                raise argparse.ArgumentTypeError(f"{text} is outside the allowed range {exc.allowed}") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {exc.allowed}") from None
     parse.__name__ = what
     return parse
 

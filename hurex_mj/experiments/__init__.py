@@ -6,8 +6,6 @@ files), ``paper`` (``hurex-mj paper``: every run of the chosen sets, metrics.jso
 
 from __future__ import annotations
 
-from typing import Any
-
 from hurex_mj.analysis.metrics import json_safe
 from hurex_mj.analysis.report_tables import SPASTICITY_PAIR
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS, TargetResult, evaluate_targets
@@ -44,9 +42,5 @@ __all__ = ["json_safe", "SPASTICITY_PAIR", "TargetResult", "write_json", "write_
            "execute", "record_video", "run_folder", "run_job", "write_run", "SET_CHOICES", "PaperEntry",
            "extended_set", "paper_set", "select_scenarios", "set_of", "set_scenarios"]
 
-
-def __getattr__(name: str) -> Any:
-    """PAPER_SET and EXTENDED_SET of 0.1, now read from the scenario files' tags."""
-    if name in ("PAPER_SET", "EXTENDED_SET"):
-        return getattr(sets, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+#: PAPER_SET and EXTENDED_SET of 0.1, read from the scenario files' tags on use.
+__getattr__ = sets.__getattr__

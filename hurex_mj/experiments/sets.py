@@ -64,14 +64,13 @@ def select_scenarios(sets: str | None = None, scenarios: Sequence[str] | None = 
         return set_scenarios(sets or "all")
     if sets is None or sets == "all":
         return list(scenarios)
-    allowed = set_scenarios(sets)
+    allowed, shipped = set_scenarios(sets), set_scenarios("all")
     for spec in scenarios:
         name = Path(spec).stem
-        if name not in allowed and name in set_scenarios("all"):
+        if name not in allowed and name in shipped:
             raise FieldError("scenario", name, ", ".join(allowed),
                              f"scenario {name!r} is not in set {sets!r}; that set has: {', '.join(allowed)}")
     return list(scenarios)
-
 
 
 def __getattr__(name: str) -> Any:

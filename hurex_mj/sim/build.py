@@ -59,7 +59,7 @@ def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | 
     setup = build(scenario, controller_name, duration=duration)
     try:
         return runner.run(setup.twin, setup.controller, setup.reference, setup.duration,
-                   initial_mean_force=setup.initial_mean_force, progress=progress)
+                          initial_mean_force=setup.initial_mean_force, progress=progress)
     except PhysicallyImpossibleState as exc:
         raise exc.during(scenario.name, controller_name, setup.twin.time) from exc
 

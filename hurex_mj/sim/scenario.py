@@ -235,11 +235,13 @@ def check_buildable(scenario: Scenario) -> None:
         raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
                             f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
     start = reference.sample(0.0)
-    # every 10 ms controller tick (at most 20,000 points): a coarser grid can miss a phase
-    samples = [reference.sample(float(t)) for t in np.linspace(0.0, duration, min(20_000, int(duration / 0.01) + 1))]
-    path = [(s.angle, s.hip_angle) for s in samples]
-    for patient in (d for d in scenario.disturbances if isinstance(d, PatientKnee)):
-        _check_patient(scenario.plant, patient, path)
+    patients = [d for d in scenario.disturbances if isinstance(d, PatientKnee)]
+    if patients:
+        # every 10 ms controller tick (at most 20,000 points): a coarser grid can miss a phase
+        times = np.linspace(0.0, duration, min(20_000, int(duration / 0.01) + 1))
+        path = [(s.angle, s.hip_angle) for s in (reference.sample(float(t)) for t in times)]
+        for patient in patients:
+            _check_patient(scenario.plant, patient, path)
     for name in scenario.run.controllers:
         controller = make_controller(scenario, name)
         _check_rest_state(scenario, start.angle, start.hip_angle, initial_mean_force(scenario, name))
@@ -288,7 +290,7 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
 
 
 #: 0.1 names of this module that moved to :mod:`hurex_mj.sim.build` (aliases until 0.3).
-_MOVED_TO_BUILD = ("Setup", "build", "run_scenario", "run_duration")
+_MOVED_TO_BUILD = ("Setup", "build", "run_scenario")
 
 
 def __getattr__(name: str) -> Any:
