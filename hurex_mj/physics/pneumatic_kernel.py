@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+from hurex_mj.core.units import PA_PER_BAR
+
 # Eq 10, the measured force-contraction-pressure fit of the DMSP-40-300N.
 # P [bar gauge] = p00 + p10 c + p01 F + p20 c^2 + p11 c F + p30 c^3 + p21 c^2 F,
 # with c the contraction in percent of 300 mm and F the cable force in N.
@@ -73,6 +75,27 @@ def force_n(contraction_pct, pressure_bar_gauge):
         contraction_pct
     )
     return 0.5 * (f + abs(f))
+
+
+def actuator_gain(contraction_pct):
+    """d(tendon force)/d(P abs) of a PMA actuator, N/Pa: -1/(slope of eq 10); the cable pulls (< 0)."""
+    return -1.0 / (PA_PER_BAR * eq10_slope_bar_per_n(contraction_pct))
+
+
+def actuator_bias(contraction_pct, atmosphere_pa):
+    """Tendon force at P = 0 abs, N; with the gain, force = -(P_gauge_bar - offset)/slope (eq 10 inverted)."""
+    return (eq10_offset_bar(contraction_pct) + atmosphere_pa / PA_PER_BAR) / eq10_slope_bar_per_n(contraction_pct)
+
+
+def actuator_force(contraction_pct, pressure_pa, atmosphere_pa, force_min):
+    """The PMA actuator's tendon force, N, as MuJoCo applies it: gain P + bias clamped to
+    the actuator's forcerange [force_min, 0] (a cable pulls, never pushes)."""
+    force = actuator_gain(contraction_pct) * pressure_pa + actuator_bias(contraction_pct, atmosphere_pa)
+    if force > 0.0:
+        return 0.0
+    if force < force_min:
+        return force_min
+    return force
 
 
 def volume_m3(contraction_m):

@@ -28,10 +28,18 @@ from typing import Callable, Iterator, Protocol, Sequence
 
 import mujoco
 
-from hurex_mj.core.units import PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.core.units import PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.hip import Trajectory
+from hurex_mj.plant.layout import (
+    U_CURRENT_STEP,
+    U_PREDICTED_FOR,
+    U_PREDICTED_PRESSURE,
+    U_STEP_MISSED,
+    U_STEPS_SEEN,
+    U_TIME_ORIGIN,
+)
 from hurex_mj.plant.model import (
     ACT_AIR_IN,
     ACT_AIR_OUT,
@@ -70,9 +78,10 @@ class PneumaticCallbacks:
     (plain floats); the callbacks touch only floats and the mjData arrays by index.
     """
 
-    def __init__(self, model: mujoco.MjModel, params: TwinParams, indices: KneeIndices,
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
                  valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = ()) -> None:
         self.model = model
+        self.data = data
         self.valves = valves
         self.hip = hip
         self.knee_loads = tuple(knee_loads)
@@ -81,21 +90,9 @@ class PneumaticCallbacks:
         self._air = params.pneumatics()
         self._kp = HIP_DRIVE_BANDWIDTH ** 2
         self._kv = 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH
-        #: Step bookkeeping: the control callback runs at the start of every mj_step (and of
-        #: every mj_forward). ``steps_seen`` is the number of consecutive timesteps, from
-        #: ``time_origin``, at whose start it ran; ``step_missed`` is set when it first runs
-        #: at a later timestep than the next expected one, i.e. some step went without the
-        #: callbacks. The twin compares both with the simulated time.
-        self.time_origin = 0.0
-        self.steps_seen = 0
-        self.step_missed = False
         self._dt = float(params.timestep)
-        #: Per PMA, the pressure (Pa abs) the next Euler step must give, and the time it was
-        #: predicted at: a step taken without the callbacks leaves act unchanged (act_dot 0),
-        #: which the next step's start sees, even after an mj_forward made with them.
-        self._predicted_pressure = [0.0, 0.0]
-        self._predicted_for = [-1, -1]  # the step index whose start state was predicted
-        self._current_step = -1
+        self._coefs = (-params.pulley_radius, params.pulley_radius)  # tendon coefficients on the knee, m
+        self._force_min = float(model.actuator_forcerange[indices.pma_actuators[0], 0])
         self._depth = 0
 
     # ---- install / restore ----
@@ -162,8 +159,9 @@ class PneumaticCallbacks:
         act_dot[adr + ACT_AIR_IN] = inflow
         act_dot[adr + ACT_AIR_OUT] = outflow
         act_dot[adr + ACT_PRESSURE] = rate
-        self._predicted_pressure[pma] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
-        self._predicted_for[pma] = self._current_step + 1
+        user = d.userdata
+        user[U_PREDICTED_PRESSURE[pma]] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
+        user[U_PREDICTED_FOR[pma]] = user[U_CURRENT_STEP] + 1.0
         return 0.0
 
     def act_gain(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -171,8 +169,7 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("gain", 1.0, m, d, i)
-        c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
-        return -1.0 / (PA_PER_BAR * kernel.eq10_slope_bar_per_n(c_pct))
+        return kernel.actuator_gain((self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M)
 
     def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
         """Tendon force at P = 0 abs, N; with the gain, force = -(P_gauge_bar - offset)/slope."""
@@ -180,7 +177,7 @@ class PneumaticCallbacks:
         if pma is None:
             return self._other_actuator("bias", 0.0, m, d, i)
         c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
-        return (kernel.eq10_offset_bar(c_pct) + self._air.atmosphere_pa / PA_PER_BAR) / kernel.eq10_slope_bar_per_n(c_pct)
+        return kernel.actuator_bias(c_pct, self._air.atmosphere_pa)
 
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Hip drive (computed torque) and external knee torques, before the actuation stage."""
@@ -189,20 +186,7 @@ class PneumaticCallbacks:
             if other is not None:
                 other(m, d)
             return
-        step = int(round((d.time - self.time_origin) / self._dt))
-        self._current_step = step  # read by act_dyn, which runs after this in the same forward
-        if step == self.steps_seen:
-            self.steps_seen += 1
-            # The step that led here ran with this twin's act_dyn iff each PMA's pressure is
-            # where that act_dyn's Euler step put it (a step without it leaves act unchanged).
-            predicted_for, predicted = self._predicted_for, self._predicted_pressure
-            if predicted_for[0] == step or predicted_for[1] == step:
-                act, adr = d.act, self._idx.pma_pressure
-                for k in (0, 1):
-                    if predicted_for[k] == step and abs(act[adr[k]] - predicted[k]) > 1e-9 * abs(predicted[k]):
-                        self.step_missed = True
-        elif step > self.steps_seen:
-            self.step_missed = True
+        self._count_step(d)
         idx = self._idx
         t = d.time
         knee, knee_vel = d.qpos[idx.knee_qpos], d.qvel[idx.knee_dof]
@@ -212,28 +196,80 @@ class PneumaticCallbacks:
         d.qfrc_applied[idx.knee_dof] = knee_torque
         d.ctrl[idx.hip_actuator] = self._hip_torque(d, knee_torque)
 
+    def _count_step(self, d: mujoco.MjData) -> None:
+        """Step bookkeeping (in ``d.userdata``, see :mod:`hurex_mj.plant.layout`).
+
+        The control callback runs at the start of every mj_step (and every mj_forward).
+        ``steps_seen`` counts the consecutive timesteps from the time origin at whose start
+        it ran; ``step_missed`` is set when it first runs at a later timestep than the next
+        expected one, or when a PMA's pressure is not where the previous step's act_dyn said
+        its Euler step would put it (a step without the callbacks leaves act unchanged).
+        """
+        user = d.userdata
+        step = float(round((d.time - user[U_TIME_ORIGIN]) / self._dt))
+        user[U_CURRENT_STEP] = step  # read by act_dyn, which runs after this in the same forward
+        seen = user[U_STEPS_SEEN]
+        if step == seen:
+            user[U_STEPS_SEEN] = seen + 1.0
+            act, adr = d.act, self._idx.pma_pressure
+            for k in (0, 1):
+                if user[U_PREDICTED_FOR[k]] == step:
+                    predicted = user[U_PREDICTED_PRESSURE[k]]
+                    if abs(act[adr[k]] - predicted) > 1e-9 * abs(predicted):
+                        user[U_STEP_MISSED] = 1.0
+        elif step > seen:
+            user[U_STEP_MISSED] = 1.0
+
+    @property
+    def steps_seen(self) -> int:
+        """Consecutive timesteps since the time origin that ran with the callbacks."""
+        return int(self.data.userdata[U_STEPS_SEEN])
+
+    @property
+    def step_missed(self) -> bool:
+        """Whether a step since the time origin ran without the callbacks."""
+        return bool(self.data.userdata[U_STEP_MISSED])
+
+    @step_missed.setter
+    def step_missed(self, missed: bool) -> None:
+        self.data.userdata[U_STEP_MISSED] = 1.0 if missed else 0.0
+
     def restart_step_count(self, time: float, steps: int = 0) -> None:
         """Step bookkeeping restarts: `steps` timesteps since `time` are accounted for."""
-        self.time_origin = time
-        self.steps_seen = steps
-        self.step_missed = False
-        self._predicted_for = [-1, -1]
+        restart_step_count(self.data, time, steps)
 
     def _hip_torque(self, d: mujoco.MjData, knee_torque: float) -> float:
         """Torque that gives the hip the commanded acceleration, N m.
 
-        M [a_h, a_k]^T = f + [tau_h, 0]^T with f the bias, passive, applied, constraint and
-        actuator forces; the actuator and constraint forces are the previous step's (they
-        are computed after this callback), a one-step lag that the PD absorbs.
+        M [a_h, a_k]^T = f + [tau_h, 0]^T with f the bias, passive, applied and cable forces,
+        all from the current state (the cable force law evaluated here, since MuJoCo computes
+        ``qfrc_actuator`` after this callback), so a step depends on the state alone; the
+        knee's joint-limit reaction is left to the PD.
         """
-        idx = self._idx
+        idx, air = self._idx, self._air
         angle, velocity, acceleration = self.hip.state(d.time)
         hip_cmd = (acceleration + self._kv * (velocity - d.qvel[idx.hip_dof])
                    + self._kp * (angle - d.qpos[idx.hip_qpos]))
+        cable_torque = 0.0
+        for k, act_id in enumerate(idx.pma_actuators):
+            c_pct = (air.contraction_at_zero_angle - d.actuator_length[act_id]) * PERCENT_PER_M
+            force = kernel.actuator_force(c_pct, d.act[idx.pma_pressure[k]], air.atmosphere_pa, self._force_min)
+            cable_torque += self._coefs[k] * force
         k, h = idx.knee_dof, idx.hip_dof
-        f_knee = (d.qfrc_passive[k] - d.qfrc_bias[k] + knee_torque + d.qfrc_actuator[k]
-                  + d.qfrc_constraint[k])
+        f_knee = d.qfrc_passive[k] - d.qfrc_bias[k] + knee_torque + cable_torque
         f_hip = d.qfrc_passive[h] - d.qfrc_bias[h]
         m_hh, m_kk, m_hk = d.M[idx.hip_mass_diag], d.M[idx.knee_mass_diag], d.M[idx.hip_knee_mass]
         knee_acc = (f_knee - m_hk * hip_cmd) / m_kk
         return m_hh * hip_cmd + m_hk * knee_acc - f_hip
+
+
+def restart_step_count(data: mujoco.MjData, time: float, steps: int = 0) -> None:
+    """Restart the step bookkeeping of `data`: `steps` timesteps since `time` are accounted for."""
+    user = data.userdata
+    user[U_TIME_ORIGIN] = time
+    user[U_STEPS_SEEN] = float(steps)
+    user[U_STEP_MISSED] = 0.0
+    user[U_CURRENT_STEP] = -1.0
+    for k in (0, 1):
+        user[U_PREDICTED_FOR[k]] = -1.0
+        user[U_PREDICTED_PRESSURE[k]] = 0.0

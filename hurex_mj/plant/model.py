@@ -19,6 +19,7 @@ from dm_control import mjcf
 
 from hurex_mj.core.resources import asset_path
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.layout import HEADER_SIZE, NUMERIC_NAME, USERDATA_SIZE
 
 #: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
 #: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
@@ -39,10 +40,17 @@ def _rod_inertia(mass: float, length: float) -> list[float]:
     return [transverse, transverse, axial]
 
 
-def build_mjcf(params: TwinParams, scene: bool = True) -> mjcf.RootElement:
-    """The MJCF tree of the knee (with floor, light and cameras if `scene`) for `params`."""
+def build_mjcf(params: TwinParams, scene: bool = True, parameter_words: int = HEADER_SIZE) -> mjcf.RootElement:
+    """The MJCF tree of the knee (with floor, light and cameras if `scene`) for `params`.
+
+    It carries room for the callbacks' parameter vector (a custom numeric of
+    `parameter_words` words, filled after compiling) and their per-data step bookkeeping
+    (``nuserdata``), see :mod:`hurex_mj.plant.layout`.
+    """
     path = asset_path("hurex_knee", "scene.xml" if scene else "hurex_knee.xml")
     root = mjcf.from_path(str(path))
+    root.size.nuserdata = USERDATA_SIZE
+    root.custom.add("numeric", name=NUMERIC_NAME, size=parameter_words)
     root.option.timestep = params.timestep
     root.option.gravity = [0.0, 0.0, -params.gravity]
 

@@ -126,7 +126,7 @@ class KneeTwin:
         self.valves = valves or ProportionalValves(self.params.valve_area_max)
         self.sensor_spec = sensors or SensorSpec.ideal()
         self._seed = seed
-        self._callbacks = PneumaticCallbacks(self.model, self.params, self.indices, self.valves,
+        self._callbacks = PneumaticCallbacks(self.model, self.data, self.params, self.indices, self.valves,
                                              hip or Constant(0.0), knee_loads)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
         self._time_at_reset = 0.0

@@ -1,0 +1,111 @@
+"""Where each twin's model carries its parameters and each mjData its step bookkeeping.
+
+Both callback backends read the same layout, so one compiled function serves every twin
+and every thread (MuJoCo's callbacks are process-wide C globals):
+
+- the model's ``<custom><numeric name="hurex_mj">`` holds the twin's constants (eqs 7-10,
+  valve areas, element addresses, hip drive gains) followed by records that describe the
+  hip trajectory and the knee loads (:func:`hip_record`, :func:`load_records`); it starts
+  with :data:`MAGIC`, by which a callback tells a twin's model from any other;
+- ``mjData.userdata`` holds the step bookkeeping that detects a step taken without the
+  callbacks (:data:`USERDATA_SIZE` words), so it is per simulation, not per process.
+
+Records are flat float tuples: a kind code, then its parameters. Objects that can run in
+compiled code say so with a ``native_record()`` method; anything else (a user-written
+load) is evaluated by the Python control callback instead.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+#: First word of a twin's parameter vector: an arbitrary double no other model will hold
+#: at the start of its first custom numeric (tells the callbacks "this model is a twin").
+MAGIC = 8.207_431_596_023_175e-7
+#: Version of this layout, second word; bumped whenever the layout below changes.
+LAYOUT_VERSION = 1.0
+NUMERIC_NAME = "hurex_mj"
+
+# ---- the parameter vector (model custom numeric) ----
+_NAMES = (
+    "magic", "version",
+    # eq 7-8 constants (Pa abs, -, J/(kg K), K, s/m, m, s)
+    "supply_pa", "atmosphere_pa", "gamma", "gas_constant", "temperature", "discharge", "critical_ratio",
+    "choked", "unchoked", "contraction_at_zero_angle", "timestep",
+    # actuator ids and act addresses of the flexor and extensor PMAs
+    "flexor_actuator", "extensor_actuator", "flexor_actadr", "extensor_actadr",
+    # valves: full-open inlet/exhaust area (m^2), always-open leak (m^2), stuck duty (NaN: not stuck)
+    "flexor_area", "extensor_area", "flexor_leak", "extensor_leak", "flexor_stuck", "extensor_stuck",
+    # qpos / dof / actuator / sparse-M addresses
+    "hip_qpos", "knee_qpos", "hip_dof", "knee_dof", "hip_actuator",
+    "knee_mass_diag", "hip_mass_diag", "hip_knee_mass",
+    # hip drive PD (1/s^2, 1/s), tendon coefficients on the knee (m), actuator force floor (N)
+    "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
+    # 1 when the compiled control callback runs the hip and loads; where their records start
+    "native_control", "hip_start", "loads_start", "load_count",
+)
+#: Index of every named word of the parameter vector.
+P = {name: k for k, name in enumerate(_NAMES)}
+HEADER_SIZE = len(_NAMES)
+
+# ---- record kinds ----
+HIP_CONSTANT, HIP_SINE, HIP_FOURIER, HIP_SAMPLED = 0.0, 1.0, 2.0, 3.0
+LOAD_PULSE, LOAD_CONSTANT, LOAD_SINE, LOAD_SPASTICITY, LOAD_PATIENT = 0.0, 1.0, 2.0, 3.0, 4.0
+#: Shape codes of a torque pulse, in the order of ``hurex_mj.plant.disturbances.PULSE_SHAPES``.
+PULSE_SHAPE_CODES = {"half_sine": 0.0, "rectangle": 1.0, "triangle": 2.0, "raised_cosine": 3.0}
+
+# ---- the step bookkeeping (mjData userdata) ----
+U_TIME_ORIGIN, U_STEPS_SEEN, U_STEP_MISSED, U_CURRENT_STEP = 0, 1, 2, 3
+U_PREDICTED_PRESSURE = (4, 5)  # Pa abs, per PMA: what act_dyn's Euler step must give
+U_PREDICTED_FOR = (6, 7)  # the step index whose start state that prediction is for (-1: none)
+USERDATA_SIZE = 8
+
+
+def hip_record(hip: Any) -> tuple[float, ...] | None:
+    """The hip trajectory as a record, or None when it has no compiled form."""
+    describe = getattr(hip, "native_record", None)
+    return tuple(float(v) for v in describe()) if callable(describe) else None
+
+
+def load_records(loads: Sequence[Any]) -> list[tuple[float, ...]] | None:
+    """The knee loads as records, or None when any of them has no compiled form."""
+    records = []
+    for load in loads:
+        describe = getattr(load, "native_record", None)
+        if not callable(describe):
+            return None
+        records.append(tuple(float(v) for v in describe()))
+    return records
+
+
+def parameter_vector(header: dict[str, float], hip: tuple[float, ...] | None,
+                     loads: list[tuple[float, ...]] | None) -> list[float]:
+    """The full parameter vector: the header (every name of the layout), then the records.
+
+    Without a compiled hip or loads, ``native_control`` is 0 and no record follows.
+    """
+    missing = set(_NAMES) - set(header) - {"magic", "version", "native_control", "hip_start", "loads_start",
+                                            "load_count"}
+    if missing:
+        raise KeyError(f"parameter vector lacks {sorted(missing)}")
+    words = [math.nan] * HEADER_SIZE
+    for name, value in header.items():
+        words[P[name]] = float(value)
+    words[P["magic"]], words[P["version"]] = MAGIC, LAYOUT_VERSION
+    native = hip is not None and loads is not None
+    words[P["native_control"]] = 1.0 if native else 0.0
+    words[P["hip_start"]] = words[P["loads_start"]] = words[P["load_count"]] = 0.0
+    if native:
+        words[P["hip_start"]] = float(len(words))
+        words.extend(hip)
+        words[P["loads_start"]] = float(len(words))
+        words[P["load_count"]] = float(len(loads))
+        for record in loads:
+            words.extend(record)
+    return words
+
+
+def pulse_record(start: float, duration: float, peak: float, shape: str) -> tuple[float, ...]:
+    """A torque pulse's record body (after its kind code): start s, duration s, peak N m, shape code."""
+    return (start, duration, peak, PULSE_SHAPE_CODES[shape])
