@@ -29,3 +29,15 @@ def clean_callbacks():
     clear()
     yield
     clear()
+
+
+@pytest.fixture(params=["native", "python"])
+def twin_backend(request, monkeypatch):
+    """Run the test once per callback backend: every KneeTwin built without an explicit
+    ``backend`` gets this one (the physics must not depend on the backend)."""
+    from hurex_mj.plant.twin import KneeTwin
+
+    defaults = dict(KneeTwin.__init__.__kwdefaults__)
+    defaults["backend"] = request.param
+    monkeypatch.setattr(KneeTwin.__init__, "__kwdefaults__", defaults)
+    return request.param

@@ -24,6 +24,8 @@ is plain float arithmetic calling :mod:`hurex_mj.physics.pneumatic_kernel`.
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
 from typing import Callable, Iterator, Protocol, Sequence
 
 import mujoco
@@ -64,6 +66,16 @@ _OPEN: list["PneumaticCallbacks"] = []
 _BEFORE_TWINS: dict[str, Callable | None] = {}
 
 
+def open_twins() -> tuple["PneumaticCallbacks", ...]:
+    """The twins whose ``installed()`` block is open, innermost last."""
+    return tuple(_OPEN)
+
+
+def callbacks_before_twins() -> dict[str, Callable | None]:
+    """The callbacks that were installed before the first open twin's block."""
+    return dict(_BEFORE_TWINS)
+
+
 class KneeLoad(Protocol):
     """An external torque on the knee (patient, disturbance), N m, positive = flexion."""
 
@@ -77,6 +89,8 @@ class PneumaticCallbacks:
     The pneumatic constants are the params' :class:`~hurex_mj.physics.params.PneumaticConstants`
     (plain floats); the callbacks touch only floats and the mjData arrays by index.
     """
+
+    backend = "python"
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
                  valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = ()) -> None:
@@ -130,8 +144,15 @@ class PneumaticCallbacks:
         closed and reopened out of order would turn into a loop)."""
         for twin in _OPEN:
             if twin.model is m:
-                return twin._own()[key]
-        return _BEFORE_TWINS.get(key)
+                return twin._callable(key)
+        before = _BEFORE_TWINS.get(key)
+        if isinstance(before, ctypes._CFuncPtr):  # a native callback takes the structs' addresses
+            return functools.partial(_call_native, before)
+        return before
+
+    def _callable(self, key: str) -> Callable:
+        """This twin's callback `key` as a Python callable taking (model, data[, index])."""
+        return self._own()[key]
 
     def _other_actuator(self, key: str, default: float, m, d, i):
         other = self._owner(m, key)
@@ -261,6 +282,10 @@ class PneumaticCallbacks:
         m_hh, m_kk, m_hk = d.M[idx.hip_mass_diag], d.M[idx.knee_mass_diag], d.M[idx.hip_knee_mass]
         knee_acc = (f_knee - m_hk * hip_cmd) / m_kk
         return m_hh * hip_cmd + m_hk * knee_acc - f_hip
+
+
+def _call_native(pointer, m: mujoco.MjModel, d: mujoco.MjData, *index: int):
+    return pointer(int(m._address), int(d._address), *index)
 
 
 def restart_step_count(data: mujoco.MjData, time: float, steps: int = 0) -> None:

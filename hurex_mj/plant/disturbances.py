@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, require
 from hurex_mj.core.units import LONGEST_RUN_S
+from hurex_mj.plant import layout
 
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
@@ -66,6 +67,10 @@ class TorquePulse:
             return self.peak * (1.0 - abs(2.0 * u - 1.0))
         return self.peak * 0.5 * (1.0 - math.cos(2.0 * math.pi * u))
 
+    def native_record(self) -> tuple[float, ...]:
+        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.LOAD_PULSE, *layout.pulse_record(self.start, self.duration, self.peak, self.shape))
+
     @property
     def end(self) -> float:
         """End time of the pulse, s."""
@@ -91,6 +96,10 @@ class ConstantTorque:
     def torque(self, t: float, knee: float, knee_velocity: float) -> float:
         return self.torque_nm if self.start <= t < self.stop else 0.0
 
+    def native_record(self) -> tuple[float, ...]:
+        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.LOAD_CONSTANT, self.torque_nm, self.start, self.stop)
+
 
 @dataclass(frozen=True)
 class SineTorque:
@@ -108,6 +117,10 @@ class SineTorque:
         if t < self.start:
             return 0.0
         return self.amplitude * math.sin(2.0 * math.pi * (t - self.start) / self.period)
+
+    def native_record(self) -> tuple[float, ...]:
+        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.LOAD_SINE, self.amplitude, self.period, self.start)
 
 
 @dataclass(frozen=True)
@@ -132,3 +145,7 @@ class Spasticity:
         if excess <= 0.0:
             return 0.0
         return -self.gain * excess if knee_velocity > 0.0 else self.gain * excess
+
+    def native_record(self) -> tuple[float, ...]:
+        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.LOAD_SPASTICITY, self.gain, self.threshold)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+from hurex_mj.plant.layout import HIP_CONSTANT
+
 
 class Trajectory(Protocol):
     """A time trajectory evaluated inside MuJoCo's step (plain floats)."""
@@ -22,6 +24,10 @@ class Constant:
 
     def state(self, t: float) -> tuple[float, float, float]:
         return self.angle, 0.0, 0.0
+
+    def native_record(self) -> tuple[float, ...]:
+        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (HIP_CONSTANT, self.angle)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
         return self.angle, 0.0, 0.0, 0.0

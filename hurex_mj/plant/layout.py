@@ -18,6 +18,7 @@ load) is evaluated by the Python control callback instead.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any, Sequence
 
 #: First word of a twin's parameter vector: an arbitrary double no other model will hold
@@ -26,6 +27,9 @@ MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
 LAYOUT_VERSION = 1.0
 NUMERIC_NAME = "hurex_mj"
+#: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
+#: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
+ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE = 0, 1, 2
 
 # ---- the parameter vector (model custom numeric) ----
 _NAMES = (
@@ -45,8 +49,10 @@ _NAMES = (
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
 )
-#: Index of every named word of the parameter vector.
-P = {name: k for k, name in enumerate(_NAMES)}
+#: Index of every named word of the parameter vector (``W.supply_pa`` ...; a namedtuple, so
+#: compiled code reads the indices as constants).
+W = namedtuple("Words", _NAMES)(*range(len(_NAMES)))
+P = W._asdict()
 HEADER_SIZE = len(_NAMES)
 
 # ---- record kinds ----
@@ -62,21 +68,24 @@ U_PREDICTED_FOR = (6, 7)  # the step index whose start state that prediction is 
 USERDATA_SIZE = 8
 
 
+def describes(obj: Any, method: str) -> bool:
+    """Whether `obj`'s ``native_record`` describes what its `method` computes: the class that
+    defines ``native_record`` also defines the `method` in use (a subclass that overrides
+    ``torque``/``state``/``areas`` without its own record runs in Python)."""
+    owner = next((c for c in type(obj).__mro__ if "native_record" in vars(c)), None)
+    return owner is not None and getattr(type(obj), method, None) is getattr(owner, method, None)
+
+
 def hip_record(hip: Any) -> tuple[float, ...] | None:
     """The hip trajectory as a record, or None when it has no compiled form."""
-    describe = getattr(hip, "native_record", None)
-    return tuple(float(v) for v in describe()) if callable(describe) else None
+    return tuple(float(v) for v in hip.native_record()) if describes(hip, "state") else None
 
 
 def load_records(loads: Sequence[Any]) -> list[tuple[float, ...]] | None:
     """The knee loads as records, or None when any of them has no compiled form."""
-    records = []
-    for load in loads:
-        describe = getattr(load, "native_record", None)
-        if not callable(describe):
-            return None
-        records.append(tuple(float(v) for v in describe()))
-    return records
+    if not all(describes(load, "torque") for load in loads):
+        return None
+    return [tuple(float(v) for v in load.native_record()) for load in loads]
 
 
 def parameter_vector(header: dict[str, float], hip: tuple[float, ...] | None,

@@ -19,11 +19,7 @@ from dm_control import mjcf
 
 from hurex_mj.core.resources import asset_path
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.plant.layout import HEADER_SIZE, NUMERIC_NAME, USERDATA_SIZE
-
-#: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
-#: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
-ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE = 0, 1, 2
+from hurex_mj.plant.layout import ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE, HEADER_SIZE, NUMERIC_NAME, USERDATA_SIZE
 
 #: Radius of the thin-rod model used for the inertia about the shank's long axis, m.
 _LIMB_RADIUS_M = 0.05

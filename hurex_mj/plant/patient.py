@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Field, check_declared, declare
+from hurex_mj.plant import layout
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
 
 _ASSUMED = "assumption (module docstring)"
@@ -70,3 +71,15 @@ class PatientKnee:
         for pulse in self.pulses:
             total += pulse.torque(t, knee, knee_velocity)
         return total
+
+    def native_record(self) -> tuple[float, ...]:
+        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        spastic = self.spasticity
+        record = [layout.LOAD_PATIENT, self.stiffness, self.rest_angle, self.damping, self.extension_stop_torque,
+                  self.extension_stop_scale, self.flexion_stop_angle, self.flexion_stop_torque,
+                  self.flexion_stop_scale, 0.0 if spastic is None else 1.0,
+                  0.0 if spastic is None else spastic.gain, 0.0 if spastic is None else spastic.threshold,
+                  len(self.pulses)]
+        for pulse in self.pulses:
+            record.extend(layout.pulse_record(pulse.start, pulse.duration, pulse.peak, pulse.shape))
+        return tuple(record)

@@ -45,7 +45,9 @@ from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.hip import Constant, Trajectory
+from hurex_mj.plant.layout import HEADER_SIZE
 from hurex_mj.plant.model import build_mjcf, no_callbacks
+from hurex_mj.plant.native_callbacks import NativeCallbacks, choose_backend, parameter_words
 from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
 from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
@@ -107,27 +109,35 @@ class KneeTwin:
     unit and range. ``hip`` is the prescribed hip trajectory (default: held at 0 rad),
     ``valves`` the valve bank, ``sensors`` the sensor specification (default: ideal),
     ``knee_loads`` external knee torques (patient model, disturbances), ``seed`` seeds the
-    sensor noise generator.
+    sensor noise generator. ``backend`` is ``"native"`` (the default: numba-compiled
+    callbacks) or ``"python"`` (the reference, same results, several times slower); the
+    twin falls back to Python with a warning where the native one cannot serve it, and
+    :attr:`backend` says which runs.
     """
 
     def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,
                  valves: ValveBank | None = None, sensors: SensorSpec | None = None,
-                 knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, **overrides: float) -> None:
+                 knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, backend: str = "native",
+                 **overrides: float) -> None:
         check_names(overrides)
         if params is not None and not isinstance(params, TwinParams):
             raise InputError(f"params = {params!r} must be a hurex_mj.TwinParams (or None for the nominal device)")
         self.params = (params or TwinParams()).replace(**overrides) if overrides else (params or TwinParams())
-        self.mjcf_model = build_mjcf(self.params)
+        self.valves = valves or ProportionalValves(self.params.valve_area_max)
+        hip = hip or Constant(0.0)
+        knee_loads = tuple(knee_loads)
+        self.backend = choose_backend(backend, self.valves)
+        words = parameter_words(self.params, self.valves, hip, knee_loads) if self.backend == "native" else None
+        self.mjcf_model = build_mjcf(self.params, parameter_words=len(words) if words else HEADER_SIZE)
         with no_callbacks():  # compiling fails while a Python callback is installed (MuJoCo #1014)
             self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
         self.indices = self.physics.indices
-        self.valves = valves or ProportionalValves(self.params.valve_area_max)
         self.sensor_spec = sensors or SensorSpec.ideal()
         self._seed = seed
-        self._callbacks = PneumaticCallbacks(self.model, self.data, self.params, self.indices, self.valves,
-                                             hip or Constant(0.0), knee_loads)
+        callbacks = NativeCallbacks if self.backend == "native" else PneumaticCallbacks
+        self._callbacks = callbacks(self.model, self.data, self.params, self.indices, self.valves, hip, knee_loads)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
         self._time_at_reset = 0.0
         #: The state error that stopped the twin; stepping is refused until reset().

@@ -60,6 +60,12 @@ class ProportionalValves:
         require(self, ("max_area",))
         check_declared(self)
 
+    def native_record(self) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+        """(full-open areas m^2, leak areas m^2, stuck duties (NaN: none)) per PMA, for the
+        compiled callbacks, which apply :meth:`areas` to them."""
+        return ((self.area_scale[0] * self.max_area, self.area_scale[1] * self.max_area),
+                (self.leak_area[0], self.leak_area[1]), (math.nan, math.nan))
+
     def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
         u = clip_duty(duty)
         area = self.area_scale[pma_index] * self.max_area
@@ -76,6 +82,15 @@ class StuckValve:
     base: ValveBank
     pma_index: int
     stuck_duty: float
+
+    def native_record(self):
+        """The base bank's record with this PMA's duty stuck (an inner stuck valve wins, as in
+        :meth:`areas`); AttributeError when the base has no compiled form."""
+        areas, leaks, stuck = self.base.native_record()
+        stuck = list(stuck)
+        if math.isnan(stuck[self.pma_index]):
+            stuck[self.pma_index] = float(self.stuck_duty)
+        return areas, leaks, tuple(stuck)
 
     def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
         if pma_index == self.pma_index:

@@ -17,6 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from hurex_mj.core.fields import InputError, check_number
+from hurex_mj.plant import layout
 from hurex_mj.plant.hip import Constant, Trajectory
 
 
@@ -39,6 +40,10 @@ class Sine:
 
     def state(self, t: float) -> tuple[float, float, float]:
         return self.derivatives(t)[:3]
+
+    def native_record(self) -> tuple[float, ...]:
+        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.HIP_SINE, self.amplitude, self.period, self.offset, self.phase)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
         w = 2.0 * math.pi / self.period
@@ -76,6 +81,11 @@ class Fourier:
     def state(self, t: float) -> tuple[float, float, float]:
         return self.derivatives(t)[:3]
 
+    def native_record(self) -> tuple[float, ...]:
+        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.HIP_FOURIER, self.period, self.a0, self.time_offset, len(self.cos_coefficients),
+                *self.cos_coefficients, *self.sin_coefficients)
+
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
         w = 2.0 * math.pi / self.period
         angle, velocity, acceleration, jerk = self.a0, 0.0, 0.0, 0.0
@@ -107,6 +117,10 @@ class Sampled:
         if not np.all(np.isfinite(self.angles)):
             raise InputError("angles must be finite (rad)")
         object.__setattr__(self, "_slopes", tuple(np.gradient(np.asarray(self.angles, float), t)))
+
+    def native_record(self) -> tuple[float, ...]:
+        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        return (layout.HIP_SAMPLED, len(self.times), *self.times, *self.angles, *self._slopes)  # type: ignore[attr-defined]
 
     def state(self, t: float) -> tuple[float, float, float]:
         times, angles, slopes = self.times, self.angles, self._slopes  # type: ignore[attr-defined]

@@ -27,6 +27,10 @@ import hurex_mj
 from hurex_mj.tasks.trajectories import Constant, Sine
 
 # ---------------------------------------------------------------- the paper, re-typed
+#: The physics must not depend on the callback backend: every test runs on both.
+pytestmark = pytest.mark.usefixtures("twin_backend")
+
+
 P00, P10, P01, P20, P11, P30, P21 = 0.025, 0.2181, 0.001016, -0.01748, -4.796e-05, 0.000533, 7.474e-06
 A0, A1, A2, A3 = 0.0635, 0.035, 0.0059, 0.000377
 GAMMA, RGAS, TEMP, CF, CR = 1.4, 287.0, 293.15, 0.72, 0.528

@@ -8,6 +8,9 @@ import pytest
 
 import hurex_mj
 
+#: The physics must not depend on the callback backend: every test runs on both.
+pytestmark = pytest.mark.usefixtures("twin_backend")
+
 
 @pytest.fixture(scope="module")
 def nominal_twin():
@@ -249,7 +252,7 @@ def test_a_twin_builds_inside_another_twins_block(clean_callbacks):
     with first.callbacks():
         second = hurex_mj.KneeTwin(shank_mass=5.0)
         environment = env.load("nominal_sine")
-        assert mujoco.get_mjcb_act_dyn() == first._callbacks.act_dyn  # the open block kept its callbacks
+        assert mujoco.get_mjcb_act_dyn() == first._callbacks._own()["dyn"]  # the open block kept its callbacks
     second.step((0.2, -0.2), 0.05)
     environment.reset()
     assert mujoco.get_mjcb_act_dyn() is None
@@ -261,7 +264,7 @@ def test_blocks_closing_out_of_order_restore_what_was_there(clean_callbacks):
     outer_a.__enter__()
     outer_b.__enter__()
     outer_a.__exit__(None, None, None)  # a closes first
-    assert mujoco.get_mjcb_act_dyn() == b._callbacks.act_dyn
+    assert mujoco.get_mjcb_act_dyn() == b._callbacks._own()["dyn"]
     b.step((0.1, 0.0), 0.02)  # b still steps with its own callbacks
     outer_b.__exit__(None, None, None)
     assert all(get() is None for get in (mujoco.get_mjcb_act_dyn, mujoco.get_mjcb_act_gain,

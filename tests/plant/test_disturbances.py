@@ -7,6 +7,9 @@ import pytest
 
 from hurex_mj.plant import disturbances as dist
 
+#: The physics must not depend on the callback backend: every test runs on both.
+pytestmark = pytest.mark.usefixtures("twin_backend")
+
 
 @pytest.mark.parametrize("shape, middle", [("half_sine", 1.0), ("rectangle", 1.0), ("triangle", 1.0),
                                            ("raised_cosine", 1.0)])

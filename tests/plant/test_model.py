@@ -2,6 +2,10 @@
 
 J, B and G are taken from what MuJoCo computes (mass matrix, dof damping, bias force),
 and compared with the closed forms of the paper written here: J = m L^2/3, B = 10,
+#: The physics must not depend on the callback backend: every test runs on both.
+pytestmark = pytest.mark.usefixtures("twin_backend")
+
+
 G = L m g/2.
 """
 

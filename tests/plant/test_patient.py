@@ -10,6 +10,10 @@ import hurex_mj
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
 from hurex_mj.plant.patient import PatientKnee
 
+#: The physics must not depend on the callback backend: every test runs on both.
+pytestmark = pytest.mark.usefixtures("twin_backend")
+
+
 M, L, B, GRAV = 4.0, 0.45, 10.0, 9.81
 J, G = M * L**2 / 3.0, L * M * GRAV / 2.0
 

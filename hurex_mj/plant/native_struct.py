@@ -1,0 +1,120 @@
+"""Byte offsets of the mjModel/mjData fields the compiled callbacks read, found at run time.
+
+The layout of MuJoCo's C structs changes between versions, so the offsets are never
+hard-coded: each pointer field's offset is where the struct holds the address of the
+matching numpy array (``array.ctypes.data``), each scalar's where it holds a value set
+for the search. Zero-size arrays share the address of the array after them, so the last
+match counts (the arrays are allocated in the order of the struct). Every offset is
+checked on a second, differently sized model before it is used.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import struct
+from typing import NamedTuple
+
+import mujoco
+
+#: Pointer fields of mjData the callbacks read or write (mjtNum* arrays).
+DATA_ARRAYS = ("qpos", "qvel", "act", "act_dot", "ctrl", "qfrc_applied", "qfrc_passive", "qfrc_bias", "M",
+               "actuator_length", "actuator_velocity", "userdata")
+#: Words scanned past the last field found, to catch a later (true) match of a shared address.
+_TAIL_WORDS = 64
+#: Upper bound of the scan, in 8-byte words (mjData holds its solver statistics inline,
+#: so its pointers sit about 160 kB in).
+_MAX_WORDS = 1 << 17
+
+
+class Offsets(NamedTuple):
+    """Byte offsets inside mjModel (``model_*``) and mjData (``data_*``)."""
+
+    model_nnumericdata: int
+    model_numeric_data: int
+    data_time: int
+    data_qpos: int
+    data_qvel: int
+    data_act: int
+    data_act_dot: int
+    data_ctrl: int
+    data_qfrc_applied: int
+    data_qfrc_passive: int
+    data_qfrc_bias: int
+    data_M: int
+    data_actuator_length: int
+    data_actuator_velocity: int
+    data_userdata: int
+
+
+def _words(address: int, count: int) -> tuple[int, ...]:
+    return struct.unpack(f"<{count}Q", ctypes.string_at(address, 8 * count))
+
+
+def _find(address: int, wanted: dict[str, int]) -> dict[str, int]:
+    """Offset of the last word equal to each wanted value, scanning until all are found."""
+    by_value: dict[int, list[str]] = {}
+    for name, target in wanted.items():
+        by_value.setdefault(target, []).append(name)
+    found: dict[str, int] = {}
+    last_new = None
+    word = 0
+    chunk = 512
+    while word < _MAX_WORDS:
+        values = _words(address + 8 * word, chunk)
+        for k in (k for k, value in enumerate(values) if value in by_value):
+            for name in by_value[values[k]]:
+                if name not in found:
+                    last_new = word + k
+                found[name] = 8 * (word + k)
+        word += chunk
+        if len(found) == len(wanted) and last_new is not None and word > last_new + _TAIL_WORDS:
+            break
+    missing = set(wanted) - set(found)
+    if missing:
+        raise RuntimeError(f"could not locate {sorted(missing)} inside the MuJoCo {mujoco.__version__} structs; "
+                           "use backend='python'")
+    return found
+
+
+def _double_bits(value: float) -> int:
+    return struct.unpack("<Q", struct.pack("<d", value))[0]
+
+
+def _data_offsets(data: mujoco.MjData) -> dict[str, int]:
+    saved = data.time
+    data.time = 7.126_354_112_913e5  # a value no other word of a fresh mjData holds
+    try:
+        wanted = {name: getattr(data, name).ctypes.data for name in DATA_ARRAYS}
+        wanted["time"] = _double_bits(data.time)
+        return _find(data._address, wanted)
+    finally:
+        data.time = saved
+
+
+def _model_offsets(model: mujoco.MjModel) -> dict[str, int]:
+    wanted = {"numeric_data": model.numeric_data.ctypes.data, "nnumericdata": int(model.nnumericdata)}
+    return _find(model._address, wanted)
+
+
+def _probe(numeric_words: int, nuserdata: int) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(
+        f"<mujoco><size nuserdata='{nuserdata}'/><custom><numeric name='probe' size='{numeric_words}'/></custom>"
+        "<worldbody><body><joint name='a'/><geom size='.1'/><body pos='0 0 -.3'><joint name='b'/><geom size='.1'/>"
+        "</body></body></worldbody><tendon><fixed name='t'><joint joint='b' coef='1'/></fixed></tendon>"
+        "<actuator><general tendon='t' dyntype='filter' dynprm='0.1'/><motor joint='a'/></actuator></mujoco>")
+
+
+def find_offsets() -> Offsets:
+    """Locate every field in this process's MuJoCo; the same result on two probe models of
+    different sizes, else RuntimeError (the structs are not what this code expects)."""
+    results = []
+    for numeric_words, nuserdata in ((1237, 7), (2_113, 13)):  # counts unlike any other field of a probe
+        model = _probe(numeric_words, nuserdata)
+        data = mujoco.MjData(model)
+        offsets = {f"model_{k}": v for k, v in _model_offsets(model).items()}
+        offsets.update({f"data_{k}": v for k, v in _data_offsets(data).items()})
+        results.append(Offsets(**offsets))
+    if results[0] != results[1]:
+        raise RuntimeError(f"the MuJoCo {mujoco.__version__} struct offsets differ between two models "
+                           f"({results[0]} vs {results[1]}); use backend='python'")
+    return results[0]
