@@ -136,6 +136,10 @@ class PneumaticCallbacks:
                 _OPEN.remove(self)
                 install_callbacks(_OPEN[-1]._own() if _OPEN else dict(_BEFORE_TWINS))
 
+    def is_open(self) -> bool:
+        """Whether this twin's ``installed()`` block is open (its callbacks are in place)."""
+        return self._depth > 0
+
     # ---- fall-through for other models ----
     @staticmethod
     def _owner(m: mujoco.MjModel, key: str) -> Callable | None:

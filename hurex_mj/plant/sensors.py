@@ -94,61 +94,80 @@ class Measurement:
 
 
 _CHANNELS = ("knee", "knee_velocity", "hip", "cable_forces", "pressures_bar")
+#: Where each channel sits in a truth sample ``(time, knee, knee_velocity, hip, force 0,
+#: force 1, pressure 0, pressure 1)`` of :meth:`SensorSuite.read`.
+_SLOTS = {"knee": (1,), "knee_velocity": (2,), "hip": (3,), "cable_forces": (4, 5), "pressures_bar": (6, 7)}
+
+Sample = tuple  # (time s, knee rad, knee velocity rad/s, hip rad, forces N (2), pressures bar gauge (2))
 
 
 class SensorSuite:
-    """Turns ground-truth samples into measurements according to a SensorSpec."""
+    """Turns ground-truth samples into measurements according to a SensorSpec.
+
+    Samples are plain float tuples (the layout of :data:`_SLOTS`), so a reading costs one
+    draw of the noise generator and scalar arithmetic. Noise is drawn channel by channel
+    in the order of :data:`_CHANNELS`, one standard normal per noisy value.
+    """
 
     def __init__(self, spec: SensorSpec, rng: np.random.Generator) -> None:
         self.spec = spec
         self._rng = rng
-        max_delay = max(getattr(spec, name).delay for name in _CHANNELS)
-        self._max_delay = max_delay
-        self._history: deque[Measurement] = deque()
+        self._max_delay = max(getattr(spec, name).delay for name in _CHANNELS)
+        self._history: deque[Sample] = deque()
+        #: Per channel: (slots, noise std, resolution, delay); and how many noise draws a reading takes.
+        self._plan = tuple((_SLOTS[name], getattr(spec, name).noise_std, getattr(spec, name).resolution,
+                            getattr(spec, name).delay) for name in _CHANNELS)
+        self._draws = sum(len(slots) for slots, std, _, _ in self._plan if std > 0.0)
 
     @property
     def needs_history(self) -> bool:
         """True if some channel is delayed, so ground truth must be recorded every step."""
         return self._max_delay > 0.0
 
-    def reset(self, truth: Measurement, rng: np.random.Generator | None = None) -> None:
+    @property
+    def max_delay(self) -> float:
+        """The longest channel delay, s."""
+        return self._max_delay
+
+    def reset(self, truth: Sample, rng: np.random.Generator | None = None) -> None:
         """Forget the history; start from `truth` (and a new generator if given)."""
         if rng is not None:
             self._rng = rng
         self._history.clear()
         self._history.append(truth)
 
-    def record(self, truth: Measurement) -> None:
+    def record(self, truth: Sample) -> None:
         """Append a ground-truth sample; drop those older than the longest delay needs."""
         if not self.needs_history:
             return
-        self._history.append(truth)
-        horizon = truth.time - self._max_delay
-        while len(self._history) > 1 and self._history[1].time <= horizon + 1e-12:
-            self._history.popleft()
+        history = self._history
+        history.append(truth)
+        horizon = truth[0] - self._max_delay
+        while len(history) > 1 and history[1][0] <= horizon + 1e-12:
+            history.popleft()
 
-    def read(self, current: Measurement) -> Measurement:
+    def read(self, current: Sample) -> Measurement:
         """The measurement of the `current` ground truth: each channel delayed (from the
         recorded history), then noisy, then quantised."""
-        now = current.time
-        values = {}
-        for name in _CHANNELS:
-            channel: ChannelSpec = getattr(self.spec, name)
-            sample = current if channel.delay == 0.0 else self._sample_at(now - channel.delay)
-            values[name] = self._corrupt(np.asarray(getattr(sample, name), float), channel)
-        return Measurement(time=now, knee=float(values["knee"]), knee_velocity=float(values["knee_velocity"]),
-                           hip=float(values["hip"]), cable_forces=values["cable_forces"],
-                           pressures_bar=values["pressures_bar"])
+        now = current[0]
+        draws = self._rng.standard_normal(self._draws).tolist() if self._draws else ()
+        drawn = 0
+        out = list(current)
+        for slots, std, resolution, delay in self._plan:
+            sample = current if delay == 0.0 else self._sample_at(now - delay)
+            for slot in slots:
+                value = sample[slot]
+                if std > 0.0:
+                    value = value + std * draws[drawn]  # Generator.normal(0, std) is 0 + std z
+                    drawn += 1
+                if resolution > 0.0 and math.isfinite(value):
+                    value = round(value / resolution) * resolution
+                out[slot] = float(value)
+        return Measurement(time=now, knee=out[1], knee_velocity=out[2], hip=out[3],
+                           cable_forces=np.array((out[4], out[5])), pressures_bar=np.array((out[6], out[7])))
 
-    def _sample_at(self, t: float) -> Measurement:
+    def _sample_at(self, t: float) -> Sample:
         for sample in reversed(self._history):
-            if sample.time <= t + 1e-12:
+            if sample[0] <= t + 1e-12:
                 return sample
         return self._history[0]
-
-    def _corrupt(self, value: np.ndarray, channel: ChannelSpec) -> np.ndarray:
-        if channel.noise_std > 0.0:
-            value = value + self._rng.normal(0.0, channel.noise_std, size=value.shape)
-        if channel.resolution > 0.0:
-            value = np.round(value / channel.resolution) * channel.resolution
-        return value

@@ -39,11 +39,11 @@ import mujoco
 import numpy as np
 
 from hurex_mj.core.fields import InputError, check_number
-from hurex_mj.core.units import LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
-from hurex_mj.physics import pma
+from hurex_mj.core.units import EQ14_OFFSET_RAD, LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
+from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
 from hurex_mj.plant.layout import HEADER_SIZE
 from hurex_mj.plant.model import build_mjcf, no_callbacks
@@ -56,49 +56,6 @@ from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 DEFAULT_PRESSURE_BAR = 2.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
-
-
-class PhysicallyImpossibleState(RuntimeError):
-    """The simulated state left what the device can physically do.
-
-    ``time`` is the simulated time (s); ``scenario`` and ``controller`` are set when a run
-    of a scenario hit it, ``partial_output`` when a partial result (a video up to that
-    moment) was kept.
-    """
-
-    def __init__(self, message: str, *, time: float | None = None, scenario: str | None = None,
-                 controller: str | None = None, partial_output: str | None = None, reason: str | None = None,
-                 partial_what: str = "video") -> None:
-        super().__init__(message)
-        self.time = time
-        self.scenario = scenario
-        self.controller = controller
-        self.partial_output = partial_output
-        self.reason = reason if reason is not None else message
-        self._what = partial_what
-
-    def _with(self, **changes) -> "PhysicallyImpossibleState":
-        """A copy with some fields changed, its message built from the fields."""
-        fields = {"time": self.time, "scenario": self.scenario, "controller": self.controller,
-                  "partial_output": self.partial_output, "reason": self.reason, "partial_what": self._what,
-                  **changes}
-        message = fields["reason"]
-        if fields["scenario"] is not None:
-            message = (f"scenario {fields['scenario']!r}, controller {fields['controller']!r}, "
-                       f"t = {fields['time']:.3f} s: {message}")
-        if "partial_output" in changes:
-            what = fields["partial_what"]
-            message += (f" (the {what} up to that moment is in {fields['partial_output']})" if fields["partial_output"]
-                        else f" (no {what} frame was kept)")
-        return PhysicallyImpossibleState(message, **fields)
-
-    def during(self, scenario: str, controller: str, time: float) -> "PhysicallyImpossibleState":
-        """The same state, named with the scenario, the controller and the time."""
-        return self._with(scenario=scenario, controller=controller, time=time)
-
-    def kept(self, partial_output: str | None, what: str = "video") -> "PhysicallyImpossibleState":
-        """The same state, saying where the partial `what` up to it is (None: none was kept)."""
-        return self._with(partial_output=partial_output, partial_what=what)
 
 
 class KneeTwin:
@@ -139,6 +96,13 @@ class KneeTwin:
         callbacks = NativeCallbacks if self.backend == "native" else PneumaticCallbacks
         self._callbacks = callbacks(self.model, self.data, self.params, self.indices, self.valves, hip, knee_loads)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
+        #: Steps at the end of each step() whose truth the delayed channels can read (0: none delayed).
+        self._recorded_steps = (int(self._sensors.max_delay / self.params.timestep + 1e-9) + 1
+                                if self._sensors.needs_history else 0)
+        self._last_duration: tuple[float, int] = (math.nan, 1)
+        self._warning_counts = self.data.warning.number  # a view into mjData, read after every step
+        p = self.params
+        self._eq14 = (p.initial_contraction, p.pulley_radius, EQ14_OFFSET_RAD)
         self._time_at_reset = 0.0
         #: The state error that stopped the twin; stepping is refused until reset().
         self._impossible: PhysicallyImpossibleState | None = None
@@ -177,7 +141,7 @@ class KneeTwin:
         self._time_at_reset = self.data.time
         self._callbacks.restart_step_count(self._time_at_reset)
         rng = np.random.default_rng(self._seed if seed is None else seed)
-        self._sensors.reset(self.truth(), rng)
+        self._sensors.reset(self.truth_sample(), rng)
         return self.measure()
 
     @contextlib.contextmanager
@@ -196,43 +160,57 @@ class KneeTwin:
 
         `duration` is rounded to a whole number of timesteps and must be at least one.
         """
-        duties = tuple(valves)
+        duties = valves if type(valves) is tuple else tuple(valves)
         if len(duties) != 2:
             raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):
             if isinstance(u, bool) or not isinstance(u, numbers.Real) or not math.isfinite(u):
                 raise InputError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
                                  "(values outside are clipped)")
-        dt = self.params.timestep
-        if duration is not None:
-            check_number("duration", duration, dt * (1.0 - 1e-9), LONGEST_RUN_S, "s")  # rounded to whole timesteps
-        n = 1 if duration is None else max(1, int(round(duration / dt)))
+        n = self._steps_for(duration)
         self._check_integrity()
         if self._impossible is not None:
             raise PhysicallyImpossibleState(
                 f"the twin stopped in a physically impossible state at t = {self._impossible.time:.4f} s "
                 f"({self._impossible.reason}); call reset() before stepping again", time=self._impossible.time)
-        for k, act_id in enumerate(self.indices.pma_actuators):
-            self.data.ctrl[act_id] = clip_duty(float(duties[k]))
-        with self._callbacks.installed():
-            try:
-                if self._sensors.needs_history:
-                    # Delayed channels need the truth of every physics step, not every call.
-                    for _ in range(n):
-                        mujoco.mj_step(self.model, self.data)
-                        self._check_physical()
-                        self._sensors.record(self.truth())
-                else:
-                    mujoco.mj_step(self.model, self.data, nstep=n)
-            except Exception:
-                # A callback raised mid-step (e.g. a knee load): keep the step counter
-                # consistent with the time so the twin stays usable after the error.
-                missed = self._callbacks.step_missed  # a raw step this call revealed stays reported
-                self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
-                self._callbacks.step_missed = missed
-                raise
+        ctrl, (flexor, extensor) = self.data.ctrl, self.indices.pma_actuators
+        ctrl[flexor] = clip_duty(float(duties[0]))
+        ctrl[extensor] = clip_duty(float(duties[1]))
+        if self._callbacks.is_open():
+            self._advance(n)
+        else:
+            with self._callbacks.installed():
+                self._advance(n)
         self._check_integrity()  # the first step of this call may reveal an earlier raw one
         self._check_physical()
+
+    def _steps_for(self, duration: float | None) -> int:
+        """Whole timesteps in `duration` s (checked; the last answer is kept, a loop repeats it)."""
+        if duration is None:
+            return 1
+        if duration != self._last_duration[0] or type(duration) is not float:
+            dt = self.params.timestep
+            check_number("duration", duration, dt * (1.0 - 1e-9), LONGEST_RUN_S, "s")  # rounded to whole timesteps
+            self._last_duration = (float(duration), max(1, int(round(duration / dt))))
+        return self._last_duration[1]
+
+    def _advance(self, n: int) -> None:
+        """n physics steps; delayed sensor channels get the truth of the last steps they can read."""
+        model, data = self.model, self.data
+        try:
+            recorded = min(n, self._recorded_steps)
+            if n > recorded:
+                mujoco.mj_step(model, data, nstep=n - recorded)
+            for _ in range(recorded):
+                mujoco.mj_step(model, data)
+                self._sensors.record(self.truth_sample())
+        except Exception:
+            # A callback raised mid-step (e.g. a knee load): keep the step counter
+            # consistent with the time so the twin stays usable after the error.
+            missed = self._callbacks.step_missed  # a raw step this call revealed stays reported
+            self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
+            self._callbacks.step_missed = missed
+            raise
 
     # ---- ground truth ----
     @property
@@ -261,7 +239,8 @@ class KneeTwin:
 
     @property
     def pressures_bar(self) -> np.ndarray:
-        return (self.pressures_pa - self.params.atmosphere_pa) / PA_PER_BAR
+        sample = self.truth_sample()
+        return np.array((sample[6], sample[7]))
 
     @property
     def cable_forces(self) -> np.ndarray:
@@ -271,7 +250,8 @@ class KneeTwin:
         from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
         callbacks (which would leave MuJoCo's default gain 1 in ``actuator_force``).
         """
-        return np.asarray(kernel.force_n(self.contractions * PERCENT_PER_M, self.pressures_bar))
+        sample = self.truth_sample()
+        return np.array((sample[4], sample[5]))
 
     @property
     def contractions(self) -> np.ndarray:
@@ -281,9 +261,24 @@ class KneeTwin:
         holds the lengths at the start of the step (MuJoCo computes them before it
         integrates), one timestep behind the pressures in ``act``.
         """
-        p = self.params
-        return pma.contraction_from_knee(self.knee, initial_contraction=p.initial_contraction,
-                                         pulley_radius=p.pulley_radius)
+        return np.array(self._contractions(float(self.data.qpos[self.indices.knee_qpos])))
+
+    def _contractions(self, knee: float) -> tuple[float, float]:
+        """Eq 14 in floats, the operations of :func:`hurex_mj.physics.pma.contraction_from_knee`."""
+        initial, radius, offset = self._eq14
+        return initial + radius * (knee + offset), initial + radius * (offset - knee)
+
+    def truth_sample(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """The ground truth as plain floats, cheaply: (time s, knee rad, knee velocity rad/s,
+        hip rad, cable forces N (flexor, extensor), pressures bar gauge (flexor, extensor))."""
+        d, idx = self.data, self.indices
+        knee = float(d.qpos[idx.knee_qpos])
+        c0, c1 = self._contractions(knee)
+        act, atmosphere = d.act, self.params.atmosphere_pa
+        p0 = (float(act[idx.pma_pressure[0]]) - atmosphere) / PA_PER_BAR
+        p1 = (float(act[idx.pma_pressure[1]]) - atmosphere) / PA_PER_BAR
+        return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]),
+                float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1)), p0, p1)
 
     @property
     def duties(self) -> np.ndarray:
@@ -298,7 +293,8 @@ class KneeTwin:
     @property
     def air_used(self) -> float:
         """Air drawn from the supply since reset, kg."""
-        return float(self.air_used_per_pma.sum())
+        act, (a0, a1) = self.data.act, self.indices.pma_air_in
+        return float(act[a0]) + float(act[a1])
 
     @property
     def air_exhausted_per_pma(self) -> np.ndarray:
@@ -315,13 +311,19 @@ class KneeTwin:
 
     def truth(self) -> Measurement:
         """The ground truth in the layout of a measurement."""
-        return Measurement(time=self.time, knee=self.knee, knee_velocity=self.knee_velocity, hip=self.hip,
-                           cable_forces=self.cable_forces, pressures_bar=self.pressures_bar)
+        t, knee, knee_velocity, hip, f0, f1, p0, p1 = self.truth_sample()
+        return Measurement(time=t, knee=knee, knee_velocity=knee_velocity, hip=hip,
+                           cable_forces=np.array((f0, f1)), pressures_bar=np.array((p0, p1)))
 
     def measure(self) -> Measurement:
         """Sensor readings now (noise, quantisation and delay per the SensorSpec)."""
+        return self.measure_sample(self.truth_sample())
+
+    def measure_sample(self, truth: tuple) -> Measurement:
+        """Sensor readings of `truth`, the :meth:`truth_sample` taken now (for a loop that
+        needs both without computing the truth twice)."""
         self._check_integrity()
-        return self._sensors.read(self.truth())
+        return self._sensors.read(truth)
 
     # ---- checks ----
     def _steps_since_reset(self) -> int:
@@ -341,24 +343,23 @@ class KneeTwin:
 
         Plain float checks on the hot path; the message is built only on failure.
         """
-        d, idx = self.data, self.indices
-        margin_pa = self.params.overpressure_margin_bar * PA_PER_BAR
-        p_max = self.params.supply_pa + margin_pa
+        d, idx, p = self.data, self.indices, self.params
+        p_max = p.supply_pa + p.overpressure_margin_bar * PA_PER_BAR
         lo, hi = CONTRACTION_BOUNDS_M
-        contractions = self.contractions
-        for k, adr in enumerate(idx.pma_pressure):
-            pressure = d.act[adr]
+        contractions = self._contractions(float(d.qpos[idx.knee_qpos]))
+        act, force = d.act.tolist(), d.actuator_force
+        for k in (0, 1):
+            pressure = act[idx.pma_pressure[k]]
             if not 0.0 < pressure <= p_max:  # also false for NaN
                 self._raise_impossible(f"PMA {k} pressure {pressure!r} Pa abs is outside (0, {p_max:.0f}] Pa "
-                                       f"(vacuum to supply + overpressure_margin_bar = {self.params.overpressure_margin_bar:g} bar)")
-            contraction = contractions[k]
-            if not lo <= contraction <= hi:
-                self._raise_impossible(f"PMA {k} contraction {float(contraction)!r} m is outside [{lo}, {hi}] m (0-25 %)")
-            if d.actuator_force[idx.pma_actuators[k]] > 0.0:
-                self._raise_impossible(f"cable {k} pushes with {d.actuator_force[idx.pma_actuators[k]]!r} N")
-        if not (math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[1]) and math.isfinite(d.act.sum())):
+                                       f"(vacuum to supply + overpressure_margin_bar = {p.overpressure_margin_bar:g} bar)")
+            if not lo <= contractions[k] <= hi:
+                self._raise_impossible(f"PMA {k} contraction {contractions[k]!r} m is outside [{lo}, {hi}] m (0-25 %)")
+            if force[idx.pma_actuators[k]] > 0.0:
+                self._raise_impossible(f"cable {k} pushes with {float(force[idx.pma_actuators[k]])!r} N")
+        if not math.isfinite(sum(d.qpos.tolist()) + sum(d.qvel.tolist()) + sum(act)):
             self._raise_impossible(f"non-finite state: qpos {d.qpos}, qvel {d.qvel}, act {d.act}")
-        if d.warning.number.any():
+        if self._warning_counts.any():
             self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
 
     def _raise_impossible(self, what: str) -> None:

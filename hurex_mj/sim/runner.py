@@ -9,7 +9,6 @@ the pressures that hold it statically with the requested mean cable tension.
 from __future__ import annotations
 
 import time as wallclock
-from dataclasses import fields
 from typing import Callable, Protocol
 
 import numpy as np
@@ -18,6 +17,7 @@ from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.core.fields import FieldError
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
 from hurex_mj.plant.twin import KneeTwin
+from hurex_mj.plant.valves import clip_duty
 from hurex_mj.sim.runlog import RunLog
 
 
@@ -60,38 +60,48 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     measurement = reset_on_reference(twin, reference,
                                      DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force)
     controller.reset()
-    rows: dict[str, list] = {f.name: [] for f in fields(RunLog)}
+    log = _Log(n_ticks + 1)
+    truth = twin.truth_sample()
     report_every = max(1, n_ticks // 100)
+    clock = wallclock.perf_counter
     with twin.callbacks():
         for k in range(n_ticks + 1):
-            t = twin.time
+            t = truth[0]
             ref = reference.sample(t)
-            tic = wallclock.perf_counter()
+            tic = clock()
             duties = controller.step(t, measurement, ref) if k < n_ticks else tuple(twin.duties)
-            elapsed = wallclock.perf_counter() - tic
-            _append(rows, twin, ref, measurement, duties, elapsed)
+            elapsed = clock() - tic
+            log.record(k, truth, twin.air_used, ref.angle, measurement.knee, duties, elapsed)
             if on_tick is not None:
                 on_tick(twin, ref)
             if k == n_ticks:
                 break
             twin.step(duties, ts)
-            measurement = twin.measure()
+            truth = twin.truth_sample()
+            measurement = twin.measure_sample(truth)
             if progress is not None and k % report_every == 0:
                 progress(k / n_ticks)
     if progress is not None:
         progress(1.0)
-    return RunLog(**{name: np.asarray(values, float) for name, values in rows.items()})
+    return log.run_log()
 
 
-def _append(rows: dict[str, list], twin: KneeTwin, ref: ReferenceSample, measurement, duties, elapsed: float) -> None:
-    rows["time"].append(twin.time)
-    rows["reference"].append(ref.angle)
-    rows["knee"].append(twin.knee)
-    rows["knee_measured"].append(measurement.knee)
-    rows["knee_velocity"].append(twin.knee_velocity)
-    rows["hip"].append(twin.hip)
-    rows["pressures_bar"].append(twin.pressures_bar)
-    rows["cable_forces"].append(twin.cable_forces)
-    rows["duties"].append(np.clip(np.asarray(duties, float), -1.0, 1.0))
-    rows["air_used"].append(twin.air_used)
-    rows["compute_time"].append(elapsed)
+class _Log:
+    """The run's time series, preallocated and filled with plain floats, one row per tick."""
+
+    def __init__(self, rows: int) -> None:
+        self.scalars = np.empty((rows, 8))  # time, reference, knee, knee measured, knee velocity, hip, air, tick s
+        self.pairs = np.empty((rows, 6))  # pressures bar (2), cable forces N (2), duties (2)
+
+    def record(self, k: int, truth: tuple, air_used: float, reference: float, knee_measured: float, duties,
+               elapsed: float) -> None:
+        t, knee, knee_velocity, hip, f0, f1, p0, p1 = truth
+        self.scalars[k] = (t, reference, knee, knee_measured, knee_velocity, hip, air_used, elapsed)
+        self.pairs[k] = (p0, p1, f0, f1, clip_duty(float(duties[0])), clip_duty(float(duties[1])))
+
+    def run_log(self) -> RunLog:
+        s, pairs = self.scalars, self.pairs
+        return RunLog(time=s[:, 0].copy(), reference=s[:, 1].copy(), knee=s[:, 2].copy(),
+                      knee_measured=s[:, 3].copy(), knee_velocity=s[:, 4].copy(), hip=s[:, 5].copy(),
+                      pressures_bar=pairs[:, 0:2].copy(), cable_forces=pairs[:, 2:4].copy(),
+                      duties=pairs[:, 4:6].copy(), air_used=s[:, 6].copy(), compute_time=s[:, 7].copy())
