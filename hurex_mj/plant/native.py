@@ -150,6 +150,18 @@ def compiled_callbacks() -> CompiledCallbacks:
     return CompiledCallbacks(offsets=offsets, seconds=time.perf_counter() - started, source=path, **pointers)
 
 
+def native_stepper() -> Any:
+    """The compiled ``step_many(mj_step address, model addresses, data addresses, steps)``
+    that steps many twins without the GIL (imports numba)."""
+    reason = numba_missing()
+    if reason:
+        raise RuntimeError(f"stepping a batch needs numba: {reason}")
+    compiled_callbacks()  # the same process-wide compilation and cache
+    from hurex_mj.plant.native_impl import step_many
+
+    return step_many
+
+
 def address(obj: Any) -> int:
     """The C address of a MuJoCo struct wrapper (mjModel / mjData), for calling a native callback."""
     return int(obj._address)
@@ -161,5 +173,6 @@ def call_from_python(pointer: Any, model: mujoco.MjModel, data: mujoco.MjData, *
     return pointer(address(model), address(data), *index)
 
 
-__all__ = ["BACKENDS", "CompiledCallbacks", "compiled_callbacks", "numba_missing", "cache_folder", "address",
+__all__ = ["BACKENDS", "CompiledCallbacks", "compiled_callbacks", "native_stepper", "numba_missing", "cache_folder",
+           "address",
            "call_from_python"]

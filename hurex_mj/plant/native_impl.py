@@ -359,3 +359,24 @@ def hip_torque(p, d, off, t, knee_torque):
     m_hk = _get(mass, int(_get(p, L.W.hip_knee_mass)))
     knee_acc = (f_knee - m_hk * hip_cmd) / m_kk
     return m_hh * hip_cmd + m_hk * knee_acc - f_hip
+
+
+# ---- stepping many twins without the GIL (hurex_mj.plant.batch) ----
+@intrinsic
+def _call_step(typingctx, function, model, data):
+    """Call ``void f(const mjModel*, mjData*)`` at address `function` (MuJoCo's mj_step)."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        kind = ir.FunctionType(ir.VoidType(), [pointer, pointer])
+        target = builder.inttoptr(args[0], kind.as_pointer())
+        builder.call(target, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
+        return context.get_dummy_value()
+    return types.void(types.uint64, types.uint64, types.uint64), codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def step_many(mj_step, models, datas, steps):
+    """``steps[k]`` calls of mj_step (its address) on each (models[k], datas[k]); runs without the GIL."""
+    for k in range(models.shape[0]):
+        for _ in range(steps[k]):
+            _call_step(mj_step, models[k], datas[k])

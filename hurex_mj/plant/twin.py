@@ -160,6 +160,16 @@ class KneeTwin:
 
         `duration` is rounded to a whole number of timesteps and must be at least one.
         """
+        n = self._begin_step(valves, duration)
+        if self._callbacks.is_open():
+            self._advance(n)
+        else:
+            with self._callbacks.installed():
+                self._advance(n)
+        self._finish_step()
+
+    def _begin_step(self, valves: Sequence[float], duration: float | None) -> int:
+        """Check the duties and the twin, write the duties; returns the timesteps to take."""
         duties = valves if type(valves) is tuple else tuple(valves)
         if len(duties) != 2:
             raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
@@ -176,11 +186,9 @@ class KneeTwin:
         ctrl, (flexor, extensor) = self.data.ctrl, self.indices.pma_actuators
         ctrl[flexor] = clip_duty(float(duties[0]))
         ctrl[extensor] = clip_duty(float(duties[1]))
-        if self._callbacks.is_open():
-            self._advance(n)
-        else:
-            with self._callbacks.installed():
-                self._advance(n)
+        return n
+
+    def _finish_step(self) -> None:
         self._check_integrity()  # the first step of this call may reveal an earlier raw one
         self._check_physical()
 
@@ -194,12 +202,15 @@ class KneeTwin:
             self._last_duration = (float(duration), max(1, int(round(duration / dt))))
         return self._last_duration[1]
 
-    def _advance(self, n: int) -> None:
-        """n physics steps; delayed sensor channels get the truth of the last steps they can read."""
+    def _advance(self, n: int, unrecorded_done: bool = False) -> None:
+        """n physics steps; delayed sensor channels get the truth of the last steps they can read.
+
+        With `unrecorded_done`, the steps before those were already taken (by a batch).
+        """
         model, data = self.model, self.data
         try:
             recorded = min(n, self._recorded_steps)
-            if n > recorded:
+            if n > recorded and not unrecorded_done:
                 mujoco.mj_step(model, data, nstep=n - recorded)
             for _ in range(recorded):
                 mujoco.mj_step(model, data)

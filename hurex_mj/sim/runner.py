@@ -51,39 +51,75 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     (including the final state) with the twin and the reference sample, after the tick's
     log row.
     """
-    ts = controller.sample_time
-    twin.params.steps_in(ts, "the controller's period")  # the twin must hold each duty for a whole tick
-    n_ticks = int(round(duration / ts))
-    if n_ticks < 1:
-        raise FieldError("duration", duration, f"[{ts:g}, inf) s",
-                         f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
-    measurement = reset_on_reference(twin, reference,
-                                     DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force)
-    controller.reset()
-    log = _Log(n_ticks + 1)
-    truth = twin.truth_sample()
-    report_every = max(1, n_ticks // 100)
-    clock = wallclock.perf_counter
+    loop = ClosedLoop(twin, controller, reference, duration, initial_mean_force=initial_mean_force)
+    report_every = max(1, loop.n_ticks // 100)
     with twin.callbacks():
-        for k in range(n_ticks + 1):
-            t = truth[0]
-            ref = reference.sample(t)
-            tic = clock()
-            duties = controller.step(t, measurement, ref) if k < n_ticks else tuple(twin.duties)
-            elapsed = clock() - tic
-            log.record(k, truth, twin.air_used, ref.angle, measurement.knee, duties, elapsed)
+        for k in range(loop.n_ticks + 1):
+            duties = loop.decide()
             if on_tick is not None:
-                on_tick(twin, ref)
-            if k == n_ticks:
+                on_tick(twin, loop.reference_sample)
+            if duties is None:
                 break
-            twin.step(duties, ts)
-            truth = twin.truth_sample()
-            measurement = twin.measure_sample(truth)
+            twin.step(duties, loop.sample_time)
+            loop.observe()
             if progress is not None and k % report_every == 0:
-                progress(k / n_ticks)
+                progress(k / loop.n_ticks)
     if progress is not None:
         progress(1.0)
-    return log.run_log()
+    return loop.run_log()
+
+
+class ClosedLoop:
+    """One closed-loop run, tick by tick: :meth:`decide` (reference, controller, log row) and,
+    after the caller has stepped the twin by :attr:`sample_time`, :meth:`observe` (sensors).
+
+    :func:`run` drives one; :mod:`hurex_mj.sim.batch` drives many in lockstep. Construction
+    resets the twin at rest on the reference and the controller.
+    """
+
+    def __init__(self, twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
+                 initial_mean_force: float | None = None) -> None:
+        ts = controller.sample_time
+        twin.params.steps_in(ts, "the controller's period")  # the twin must hold each duty for a whole tick
+        n_ticks = int(round(duration / ts))
+        if n_ticks < 1:
+            raise FieldError("duration", duration, f"[{ts:g}, inf) s",
+                             f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
+        self.twin, self.controller, self.reference = twin, controller, reference
+        self.sample_time, self.n_ticks = ts, n_ticks
+        self._measurement = reset_on_reference(
+            twin, reference, DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force)
+        controller.reset()
+        self._log = _Log(n_ticks + 1)
+        self._truth = twin.truth_sample()
+        self._tick = 0
+        self.reference_sample: ReferenceSample | None = None
+
+    def decide(self) -> tuple | None:
+        """Log this tick and return the duties to hold for the next sample time (None after the last tick)."""
+        truth, k = self._truth, self._tick
+        t = truth[0]
+        ref = self.reference_sample = self.reference.sample(t)
+        last = k == self.n_ticks
+        tic = wallclock.perf_counter()
+        duties = tuple(self.twin.duties) if last else self.controller.step(t, self._measurement, ref)
+        elapsed = wallclock.perf_counter() - tic
+        self._log.record(k, truth, self.twin.air_used, ref.angle, self._measurement.knee, duties, elapsed)
+        return None if last else duties
+
+    def observe(self) -> None:
+        """Read the sensors after the twin was stepped by one sample time."""
+        self._truth = truth = self.twin.truth_sample()
+        self._measurement = self.twin.measure_sample(truth)
+        self._tick += 1
+
+    @property
+    def done(self) -> bool:
+        """Whether the last tick has been logged (or will be at the next decide)."""
+        return self._tick >= self.n_ticks
+
+    def run_log(self) -> RunLog:
+        return self._log.run_log()
 
 
 class _Log:
