@@ -8,6 +8,7 @@
 | `demo` | :mod:`hurex_mj.cli.demo` |
 | `bench` | :mod:`hurex_mj.cli.bench` |
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
+| `identify pma`, `identify device` | :mod:`hurex_mj.cli.identify` |
 
 Exit status: 0 success; 2 bad input (scenario file, option value: any
 :class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
@@ -27,7 +28,7 @@ import traceback
 import warnings
 from typing import Sequence
 
-from hurex_mj.cli import bench, demo, info, paper, run, video
+from hurex_mj.cli import bench, demo, identify, info, paper, run, video
 from hurex_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -51,6 +52,7 @@ COMMANDS: dict[str, Command] = {
     "demo": demo.COMMAND,
     "bench": bench.COMMAND,
     "video": video.COMMAND,
+    "identify": identify.COMMAND,
 }
 
 
