@@ -93,17 +93,18 @@ def cache_folder() -> Path:
     return Path(base) / "hurex_mj"
 
 
-#: The modules whose source the compiled callbacks are made of.
-_SOURCES = ("hurex_mj.plant.native_impl", "hurex_mj.plant.native_struct", "hurex_mj.plant.layout",
-            "hurex_mj.physics.pneumatic_kernel", "hurex_mj.core.units")
+#: The source files the compiled callbacks are made of, relative to the hurex_mj package.
+_SOURCES = ("plant/native_impl.py", "plant/native_struct.py", "plant/layout.py", "physics/pneumatic_kernel.py",
+            "core/units.py")
+_PACKAGE = Path(__file__).resolve().parent.parent
 
 
 def _fingerprint(offsets: Offsets, numba_version: str) -> str:
     digest = hashlib.sha256()
     for part in (mujoco.__version__, numba_version, sys.version, repr(tuple(offsets)), _TEMPLATE):
         digest.update(part.encode())
-    for module in _SOURCES:  # read, not imported: importing native_impl imports numba
-        digest.update(Path(importlib.util.find_spec(module).origin).read_bytes())
+    for source in _SOURCES:  # read, not imported: importing native_impl imports numba
+        digest.update((_PACKAGE / source).read_bytes())
     return digest.hexdigest()[:20]
 
 
