@@ -1,31 +1,44 @@
-"""``hurex-mj bench``: the twin's speed against built-in actuators, and one controller tick, in one run."""
+"""``hurex-mj bench``: every speed figure of the twin in one run, as a table and as JSON."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from hurex_mj.cli.common import EXIT_OK, Command, field_type
+from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.core.fields import Field
+from hurex_mj.core.files import writable_file, write_json
 from hurex_mj.core.units import LONGEST_RUN_S
-from hurex_mj.sim.bench import controller_ticks_us, format_table, measure
+from hurex_mj.sim.bench import format_table, run_all
 
-SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds per case", low_open=True)
-REPEATS = Field("", 1, 100, "repeats per case, the best kept", integer=True)
+SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds per stepping case and per batch run", low_open=True)
+LOOP_SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds of the closed-loop case", low_open=True)
+REPEATS = Field("", 1, 100, "repeats per stepping case, the best kept", integer=True)
+BATCH = Field("", 1, 4096, "closed loops in the lockstep batch", integer=True)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=field_type(SECONDS, "a number of seconds"), default=10.0,
-                        help=f"simulated seconds per case, {SECONDS.range_text()} (default 10)")
+                        help=f"simulated seconds per stepping case and per batch run, {SECONDS.range_text()} "
+                             "(default 10)")
+    parser.add_argument("--loop-seconds", type=field_type(LOOP_SECONDS, "a number of seconds"), default=60.0,
+                        help=f"simulated seconds of the paper's closed loop, {LOOP_SECONDS.range_text()} (default 60)")
     parser.add_argument("--repeats", type=field_type(REPEATS, "an integer"), default=3,
-                        help=f"repeats per case (the best is kept), {REPEATS.range_text()} (default 3)")
+                        help=f"repeats per stepping case (the best is kept), {REPEATS.range_text()} (default 3)")
+    parser.add_argument("--batch", type=field_type(BATCH, "an integer"), default=64,
+                        help=f"closed loops in the lockstep batch, {BATCH.range_text()} (default 64)")
+    parser.add_argument("--json", type=output_path, default=Path("out/bench/bench.json"),
+                        help="where the figures are written as JSON (default: out/bench/bench.json)")
 
 
 def handle(args: argparse.Namespace) -> int:
-    print(format_table(measure(args.seconds, args.repeats), args.seconds))
-    print("\n| controller | median tick (us, Python) | target |\n|---|---|---|")
-    for name, tick in controller_ticks_us().items():
-        print(f"| {name} | {tick:.1f} | <= 100 |")
+    writable_file(args.json, "--json")  # before the minutes of measuring
+    figures = run_all(args.seconds, args.repeats, args.batch, args.loop_seconds)
+    print(format_table(figures))
+    write_json(args.json, {**figures, "lockstep": {str(k): v for k, v in figures["lockstep"].items()}})
+    print(f"\nfigures written to {args.json}")
     return EXIT_OK
 
 
-COMMAND = Command("speed benchmark of the twin", add_arguments, handle)
+COMMAND = Command("speed benchmark of the twin (native and Python backends, batch, compile time)", add_arguments,
+                  handle)

@@ -9,10 +9,11 @@ from pathlib import Path
 
 from hurex_mj.analysis.report import command_line
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
-from hurex_mj.core.fields import Field, FieldError, InputError
+from hurex_mj.core.fields import Choice, Field, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
 from hurex_mj.experiments.sets import SET_CHOICES
+from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.options import FPS, parse_size
 
@@ -34,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="set_name", choices=SET_CHOICES, default=None,
                         help="paper: the paper's experiments (with the targets); extended: beyond the paper (step, "
                              "chirp, gait trainer, patient); all: both, the paper set first (default)")
+    parser.add_argument("--backend", type=field_type(Choice(BACKENDS), "a backend name"), default=None,
+                        help="physics callbacks: native (numba-compiled) or python (the reference, same results, "
+                             "slower); default: each scenario's [run] backend, native unless it says otherwise")
     parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
                         help=f"override every run's length, s, {DURATION.range_text()} (quick check)")
     parser.add_argument("--workers", type=field_type(WORKERS, "an integer"), default=min(2, os.cpu_count() or 1),
@@ -62,7 +66,7 @@ def handle(args: argparse.Namespace) -> int:
     video = (VideoSettings(size=args.video_size or VIDEO_SIZE, fps=args.video_fps or VIDEO_FPS)
              if args.video else None)
     try:
-        result = run_paper(args.out, duration=args.duration, workers=args.workers, scenarios=args.scenarios,
+        result = run_paper(args.out, duration=args.duration, backend=args.backend, workers=args.workers, scenarios=args.scenarios,
                            figures=not args.no_figures, command=command_line(args.argv), sets=args.set_name,
                            video=video, with_gain_study=not args.no_gain_study)
     except VideoUnavailable as exc:

@@ -14,6 +14,7 @@ from hurex_mj.controllers import CONTROLLERS
 from hurex_mj.core.fields import Choice
 from hurex_mj.core.files import writable_folder
 from hurex_mj.experiments.runs import execute
+from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.schema import DURATION
@@ -25,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"controller name, one of {', '.join(CONTROLLERS)} (default: every controller the "
                              "scenario lists)")
     parser.add_argument("--out", type=output_path, default=Path("out/run"), help="output folder (default: out/run)")
+    parser.add_argument("--backend", type=field_type(Choice(BACKENDS), "a backend name"), default=None,
+                        help="physics callbacks: native (numba-compiled) or python (the reference, same results, "
+                             "slower); default: each scenario's [run] backend, native unless it says otherwise")
     parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
                         help=f"override the run length, s, {DURATION.range_text()} (quick runs)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -40,7 +44,7 @@ def handle(args: argparse.Namespace) -> int:
     records = []
     for name in controllers:
         print(f"running {scenario.name} with {controller_label(name)} ...", file=sys.stderr, flush=True)
-        record = execute(str(scenario.source), name, args.out, duration=args.duration,
+        record = execute(str(scenario.source), name, args.out, duration=args.duration, backend=args.backend,
                          figures=not args.no_figures, progress=progress_bar(f"{scenario.name} / {name}"))
         records.append(record)
         print(f"{scenario.name} / {name}: RMSE {record['rmse_deg']:.4f} deg, max {record['max_abs_error_deg']:.4f} deg, "

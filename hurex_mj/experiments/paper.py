@@ -65,11 +65,11 @@ class PaperResult:
 
 def paper_jobs(scenarios: Sequence[Any], controllers: Sequence[str], out_dir: Path, duration: float | None,
                figures: bool = True, sets: dict[str, str] | None = None,
-               video: VideoSettings | None = None) -> list[Job]:
+               video: VideoSettings | None = None, backend: str | None = None) -> list[Job]:
     """One job per scenario (a loaded Scenario) x controller."""
     sets = sets or {}
-    return [Job(str(s.source), s.name, c, str(out_dir), duration, figures, sets.get(s.name, s.set_name), video)
-            for s in scenarios for c in controllers]
+    return [Job(str(s.source), s.name, c, str(out_dir), duration, figures, sets.get(s.name, s.set_name), video,
+                backend) for s in scenarios for c in controllers]
 
 
 #: The default progress stream of :func:`run_paper`: sys.stderr at the time of the call.
@@ -116,7 +116,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
               scenarios: Sequence[str] | None = None, controllers: Sequence[str] = PAPER_CONTROLLERS,
               figures: bool = True, command: str = "", stream: TextIO | None | object = STDERR,
               sets: str | None = None, video: VideoSettings | None = None,
-              with_gain_study: bool = True) -> PaperResult:
+              with_gain_study: bool = True, backend: str | None = None) -> PaperResult:
     """Run the paper set and the extended set (`sets`: "paper", "extended" or "all", the
     default; or `scenarios`, see :func:`select_scenarios`) with `controllers`; write every
     run, metrics.json and REPORT.md.
@@ -127,7 +127,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     ``MUJOCO_GL``: the ``hurex-mj`` command sets it to "egl" when unset; library users set
     it before importing MuJoCo (MuJoCo reads it when first imported). Progress goes to
     `stream` (default: standard error; None: nowhere), one line per finished run with its
-    wall time.
+    wall time. `backend` overrides every scenario's ``[run] backend``.
     """
     out_dir = Path(out_dir)
     if stream is STDERR:  # looked up now: sys.stderr may have been replaced since import
@@ -141,7 +141,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     if video is not None:
         check_video(video)
     writable_folder(out_dir, "out")  # after every check of the input, before anything runs
-    jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video)
+    jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video, backend)
     earlier = earlier_records(out_dir / "metrics.json", stream)
     result = PaperResult(out_dir, sets=set_names, video=video)
     started = time.time()

@@ -17,6 +17,7 @@ impossible state keeps the video up to that moment as
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import traceback
 import warnings
@@ -101,16 +102,20 @@ def record_video(scenario: Any, controller: str, folder: Path, settings: VideoSe
 
 def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duration: float | None = None,
             figures: bool = True, progress: Callable[[float], None] | None = None,
-            video: VideoSettings | None = None, set_name: str | None = None) -> dict[str, Any]:
+            video: VideoSettings | None = None, set_name: str | None = None,
+            backend: str | None = None) -> dict[str, Any]:
     """Load, run, measure and write one scenario x controller; returns the metrics record.
 
     With `video` the run is simulated once, while rendering `video.mp4` into the run's
     folder, and the metrics and figures come from that run's log. `set_name` ("paper" or
     "extended"; default from the scenario's tags) is recorded as `set`.
+    `backend` overrides the scenario's ``[run] backend``.
     Raises the run's error (ScenarioError, PhysicallyImpossibleState, ...) unchanged.
     """
     out_dir = Path(out_dir)
     scenario = load_scenario(scenario_spec)
+    if backend is not None:
+        scenario = dataclasses.replace(scenario, run=dataclasses.replace(scenario.run, backend=backend))
     folder = run_folder(out_dir, scenario.name, controller)
     # Everything is written into <controller>.partial and swapped in when complete: the
     # run's folder is the old one or the whole new one, and what an interrupted or failed
@@ -167,6 +172,7 @@ class Job:
     figures: bool = True
     set_name: str | None = None
     video: VideoSettings | None = None
+    backend: str | None = None
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -176,7 +182,8 @@ def run_job(job: Job) -> dict[str, Any]:
         with warnings.catch_warnings():  # the parent loaded the file first and showed them
             warnings.simplefilter("ignore", DeprecatedKeyWarning)
             return {"ok": execute(job.scenario, job.controller, job.out_dir, duration=job.duration,
-                                  figures=job.figures, video=job.video, set_name=job.set_name)}
+                                  figures=job.figures, video=job.video, set_name=job.set_name,
+                                  backend=job.backend)}
     except Exception as exc:  # reported by the parent, which decides the exit status
         return {"error": {"scenario": job.name, "controller": job.controller, "set": job.set_name,
                           "type": type(exc).__name__, "message": str(exc),

@@ -71,6 +71,12 @@ def open_twins() -> tuple["PneumaticCallbacks", ...]:
     return tuple(_OPEN)
 
 
+def foreign_callbacks_open() -> bool:
+    """Whether callbacks other than compiled ones are in play: the user's own (installed
+    before the first open twin) or an open Python-backend twin's."""
+    return any(cb is not None for cb in _BEFORE_TWINS.values()) or any(t.backend != "native" for t in _OPEN)
+
+
 def callbacks_before_twins() -> dict[str, Callable | None]:
     """The callbacks that were installed before the first open twin's block."""
     return dict(_BEFORE_TWINS)
@@ -121,6 +127,15 @@ class PneumaticCallbacks:
         may close in any order: on leaving, the innermost twin still open is installed, or
         when none is, the callbacks that were installed before the first twin's block.
         """
+        self.open()
+        try:
+            yield self
+        finally:
+            self.close()
+
+    def open(self) -> None:
+        """Enter an ``installed()`` block without the context manager (for hot loops: pair
+        every open() with a close(), in a ``finally``)."""
         if self._depth == 0:
             if not _OPEN:
                 _BEFORE_TWINS.clear()
@@ -128,13 +143,13 @@ class PneumaticCallbacks:
             _OPEN.append(self)
             install_callbacks(self._own())
         self._depth += 1
-        try:
-            yield self
-        finally:
-            self._depth -= 1
-            if self._depth == 0:
-                _OPEN.remove(self)
-                install_callbacks(_OPEN[-1]._own() if _OPEN else dict(_BEFORE_TWINS))
+
+    def close(self) -> None:
+        """Leave the block entered by :meth:`open`."""
+        self._depth -= 1
+        if self._depth == 0:
+            _OPEN.remove(self)
+            install_callbacks(_OPEN[-1]._own() if _OPEN else dict(_BEFORE_TWINS))
 
     def is_open(self) -> bool:
         """Whether this twin's ``installed()`` block is open (its callbacks are in place)."""

@@ -27,6 +27,8 @@ MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
 LAYOUT_VERSION = 1.0
 NUMERIC_NAME = "hurex_mj"
+#: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
+BACKENDS = ("native", "python")
 #: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
 #: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
 ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE = 0, 1, 2

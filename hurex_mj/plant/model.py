@@ -136,12 +136,19 @@ def installed_callbacks() -> dict[str, Callable | None]:
             "bias": mujoco.get_mjcb_act_bias(), "control": mujoco.get_mjcb_control()}
 
 
+_ACCESSORS = (("dyn", mujoco.get_mjcb_act_dyn, mujoco.set_mjcb_act_dyn),
+              ("gain", mujoco.get_mjcb_act_gain, mujoco.set_mjcb_act_gain),
+              ("bias", mujoco.get_mjcb_act_bias, mujoco.set_mjcb_act_bias),
+              ("control", mujoco.get_mjcb_control, mujoco.set_mjcb_control))
+
+
 def install_callbacks(callbacks: dict[str, Callable | None]) -> None:
-    """Install (None: remove) the four MuJoCo callbacks the twin uses."""
-    mujoco.set_mjcb_act_dyn(callbacks["dyn"])
-    mujoco.set_mjcb_act_gain(callbacks["gain"])
-    mujoco.set_mjcb_act_bias(callbacks["bias"])
-    mujoco.set_mjcb_control(callbacks["control"])
+    """Install (None: remove) the four MuJoCo callbacks the twin uses (a callback already
+    in place is left as it is: setting one costs a microsecond)."""
+    for key, get, put in _ACCESSORS:
+        value = callbacks[key]
+        if get() is not value:
+            put(value)
 
 
 @contextlib.contextmanager

@@ -90,17 +90,16 @@ class NativeCallbacks(PneumaticCallbacks):
                                f"{len(words)} words (found id {numeric}, address {adr}, size {size})")
         model.numeric_data[:size] = words
         self.native_control = words[layout.W.native_control] == 1.0
-        self._compiled = compiled_callbacks()
+        self._compiled = compiled = compiled_callbacks()
+        self._native_set = {"dyn": compiled.dyn, "gain": compiled.gain, "bias": compiled.bias,
+                            "control": compiled.control if self.native_control else self.control}
 
     def _own(self) -> dict[str, Any]:
         """The compiled callbacks; the Python ones (same results) while the user's own callbacks
         or a Python twin's are open, since compiled code cannot hand their models over to them."""
-        if any(cb is not None for cb in callbacks.callbacks_before_twins().values()) or any(
-                twin.backend != "native" for twin in callbacks.open_twins()):
+        if callbacks.foreign_callbacks_open():
             return super()._own()
-        compiled = self._compiled
-        return {"dyn": compiled.dyn, "gain": compiled.gain, "bias": compiled.bias,
-                "control": compiled.control if self.native_control else self.control}
+        return self._native_set
 
     def _callable(self, key: str) -> Callable:
         if key == "control" and not self.native_control:

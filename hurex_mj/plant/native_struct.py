@@ -50,12 +50,13 @@ def _words(address: int, count: int) -> tuple[int, ...]:
     return struct.unpack(f"<{count}Q", ctypes.string_at(address, 8 * count))
 
 
-def _find(address: int, wanted: dict[str, int]) -> dict[str, int]:
-    """Offset of the last word equal to each wanted value, scanning until all are found."""
+def _find(address: int, wanted: dict[str, int]) -> dict[str, list[int]]:
+    """Every offset of a word equal to each wanted value, scanning until all are found and
+    :data:`_TAIL_WORDS` beyond."""
     by_value: dict[int, list[str]] = {}
     for name, target in wanted.items():
         by_value.setdefault(target, []).append(name)
-    found: dict[str, int] = {}
+    found: dict[str, list[int]] = {}
     last_new = None
     word = 0
     chunk = 512
@@ -65,7 +66,7 @@ def _find(address: int, wanted: dict[str, int]) -> dict[str, int]:
             for name in by_value[values[k]]:
                 if name not in found:
                     last_new = word + k
-                found[name] = 8 * (word + k)
+                found.setdefault(name, []).append(8 * (word + k))
         word += chunk
         if len(found) == len(wanted) and last_new is not None and word > last_new + _TAIL_WORDS:
             break
@@ -80,20 +81,25 @@ def _double_bits(value: float) -> int:
     return struct.unpack("<Q", struct.pack("<d", value))[0]
 
 
-def _data_offsets(data: mujoco.MjData) -> dict[str, int]:
+#: A value no word of a fresh mjData holds, written into ``time`` for the search.
+_PROBE_TIME = 7.126_354_112_913e5
+
+
+def _candidates(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, list[int]]:
+    """Offsets that may hold each field: for a pointer, the last word holding its array's
+    address; for a scalar, every word holding its value (narrowed over two probes)."""
     saved = data.time
-    data.time = 7.126_354_112_913e5  # a value no other word of a fresh mjData holds
+    data.time = _PROBE_TIME
     try:
         wanted = {name: getattr(data, name).ctypes.data for name in DATA_ARRAYS}
-        wanted["time"] = _double_bits(data.time)
-        return _find(data._address, wanted)
+        wanted["time"] = _double_bits(_PROBE_TIME)
+        found = {f"data_{k}": v for k, v in _find(data._address, wanted).items()}
     finally:
         data.time = saved
-
-
-def _model_offsets(model: mujoco.MjModel) -> dict[str, int]:
-    wanted = {"numeric_data": model.numeric_data.ctypes.data, "nnumericdata": int(model.nnumericdata)}
-    return _find(model._address, wanted)
+    model_wanted = {"numeric_data": model.numeric_data.ctypes.data, "nnumericdata": int(model.nnumericdata)}
+    found.update({f"model_{k}": v for k, v in _find(model._address, model_wanted).items()})
+    scalars = {"data_time", "model_nnumericdata"}
+    return {name: (offsets if name in scalars else offsets[-1:]) for name, offsets in found.items()}
 
 
 def _probe(numeric_words: int, nuserdata: int) -> mujoco.MjModel:
@@ -105,16 +111,18 @@ def _probe(numeric_words: int, nuserdata: int) -> mujoco.MjModel:
 
 
 def find_offsets() -> Offsets:
-    """Locate every field in this process's MuJoCo; the same result on two probe models of
-    different sizes, else RuntimeError (the structs are not what this code expects)."""
-    results = []
+    """Locate every field in this process's MuJoCo, from two probe models of different
+    sizes: each field must sit at one offset common to both, else RuntimeError (the
+    structs are not what this code expects)."""
+    probes = []
     for numeric_words, nuserdata in ((1237, 7), (2_113, 13)):  # counts unlike any other field of a probe
         model = _probe(numeric_words, nuserdata)
-        data = mujoco.MjData(model)
-        offsets = {f"model_{k}": v for k, v in _model_offsets(model).items()}
-        offsets.update({f"data_{k}": v for k, v in _data_offsets(data).items()})
-        results.append(Offsets(**offsets))
-    if results[0] != results[1]:
-        raise RuntimeError(f"the MuJoCo {mujoco.__version__} struct offsets differ between two models "
-                           f"({results[0]} vs {results[1]}); use backend='python'")
-    return results[0]
+        probes.append(_candidates(model, mujoco.MjData(model)))
+    offsets = {}
+    for name in Offsets._fields:
+        common = sorted(set(probes[0][name]) & set(probes[1][name]))
+        if len(common) != 1:
+            raise RuntimeError(f"the MuJoCo {mujoco.__version__} field {name} is not at one offset common to two "
+                               f"models ({probes[0][name]} vs {probes[1][name]}); use backend='python'")
+        offsets[name] = common[0]
+    return Offsets(**offsets)

@@ -161,11 +161,15 @@ class KneeTwin:
         `duration` is rounded to a whole number of timesteps and must be at least one.
         """
         n = self._begin_step(valves, duration)
-        if self._callbacks.is_open():
+        callbacks = self._callbacks
+        if callbacks.is_open():
             self._advance(n)
         else:
-            with self._callbacks.installed():
+            callbacks.open()
+            try:
                 self._advance(n)
+            finally:
+                callbacks.close()
         self._finish_step()
 
     def _begin_step(self, valves: Sequence[float], duration: float | None) -> int:
@@ -174,7 +178,7 @@ class KneeTwin:
         if len(duties) != 2:
             raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):
-            if isinstance(u, bool) or not isinstance(u, numbers.Real) or not math.isfinite(u):
+            if type(u) is not float and (isinstance(u, bool) or not isinstance(u, numbers.Real)) or not math.isfinite(u):
                 raise InputError(f"valves[{k}] = {u!r} is not a finite number; duties are in [-1, 1] "
                                  "(values outside are clipped)")
         n = self._steps_for(duration)
@@ -370,7 +374,7 @@ class KneeTwin:
                 self._raise_impossible(f"cable {k} pushes with {float(force[idx.pma_actuators[k]])!r} N")
         if not math.isfinite(sum(d.qpos.tolist()) + sum(d.qvel.tolist()) + sum(act)):
             self._raise_impossible(f"non-finite state: qpos {d.qpos}, qvel {d.qvel}, act {d.act}")
-        if self._warning_counts.any():
+        if any(self._warning_counts.tolist()):
             self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
 
     def _raise_impossible(self, what: str) -> None:

@@ -38,13 +38,16 @@ class Setup:
     initial_mean_force: float
 
 
-def build(scenario: Scenario, controller_name: str, *, duration: float | None = None) -> Setup:
-    """A fresh twin (the plant, sensors, valves, loads, hip of the reference), controller and reference."""
+def build(scenario: Scenario, controller_name: str, *, duration: float | None = None,
+          backend: str | None = None) -> Setup:
+    """A fresh twin (the plant, sensors, valves, loads, hip of the reference), controller and reference.
+
+    `backend` overrides the scenario's ``[run] backend``."""
     reference = make_reference(scenario)
     controller = make_controller(scenario, controller_name)
     valves = ProportionalValves(scenario.plant.valve_area_max, scenario.valve_area_scale, scenario.valve_leak_area)
     twin = KneeTwin(scenario.plant, hip=getattr(reference, "hip", None), valves=valves, sensors=scenario.sensors,
-                    knee_loads=scenario.disturbances, seed=scenario.run.seed)
+                    knee_loads=scenario.disturbances, seed=scenario.run.seed, backend=backend or scenario.run.backend)
     return Setup(scenario, controller_name, twin, controller, reference,
                  run_duration(scenario, reference, duration), initial_mean_force(scenario, controller_name))
 

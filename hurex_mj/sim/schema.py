@@ -23,6 +23,7 @@ from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declare
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import MEAN_FORCE
 from hurex_mj.plant import disturbances
+from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES, reference_defaults, reference_options
@@ -167,6 +168,7 @@ class RunSettings:
     seed: int = 0
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     initial_mean_force_n: float | None = None
+    backend: str = "native"
 
 
 def run_keys() -> dict[str, Key]:
@@ -179,6 +181,9 @@ def run_keys() -> dict[str, Key]:
             "controllers `hurex-mj run` uses when `--controller` is not given"),
         Key("initial_mean_force_n", "initial_mean_force_n", MEAN_FORCE, None,
             "mean cable tension of the initial rest state (default: the controllers' `cocontraction_force`)"),
+        Key("backend", "backend", Choice(BACKENDS), "native",
+            "physics callbacks: `native` (numba-compiled) or `python` (the reference: the same results, slower); "
+            "`--backend` on the command line overrides it"),
     )}
 
 
