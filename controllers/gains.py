@@ -5,6 +5,14 @@ exactly, so a comparison isolates the feed-forward). The values were tuned on th
 for the issue's targets on the paper's sine (force loop: kp k_f T ~ 0.36 at the
 ~3,600 N/s per unit duty of a PMA filling from the 6 bar supply, ~0.13 when exhausting);
 see :mod:`hurex_mj.controllers.impedance_pid` for why each term is there.
+
+The force PID's gains (`force_kp`, `force_ki`, `force_kd`) are duty per N at the
+reference valve area :data:`REFERENCE_VALVE_AREA_M2` (the paper's A_v(max), the area
+they were tuned at). A duty u opens the valve to u A_max, so the force rate per unit
+duty k_f, hence the loop gain kp k_f T, is proportional to A_max; the controllers
+therefore apply ``gain * REFERENCE_VALVE_AREA_M2 / A_nominal`` (A_nominal: the valve area
+of the model they are built with), and a bigger valve keeps the loop gain. At the
+reference area the factor is exactly 1.
 """
 
 from __future__ import annotations
@@ -14,9 +22,13 @@ import warnings
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, declared, defaults
+from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N
 
 _TUNED = "tuned on the twin (controllers/impedance_pid.py)"
+_PER_AREA = "tuned on the twin at the reference valve area; scaled by A_ref / A_nominal (module docstring)"
+#: The valve area the force PID's gains hold at, m^2: the paper's A_v(max), TwinParams' default.
+REFERENCE_VALVE_AREA_M2: float = defaults(TwinParams)["valve_area_max"]
 _POSITIVE = dict(low=0.0, high=math.inf, low_open=True)
 
 VELOCITY_SOURCES = ("estimate", "sensor")
@@ -39,9 +51,12 @@ class FeedbackGains:
                                          "mean cable tension F_n (must exceed min_force)")
     min_force: float = declare(30.0, Field("N", source="chosen: a cable never goes slack", **_POSITIVE),
                                "lowest cable force reference")
-    force_kp: float = declare(0.01, Field("1/N", 0.0, math.inf, _TUNED), "force PID proportional gain, duty per N")
-    force_ki: float = declare(0.01, Field("1/(N s)", 0.0, math.inf, _TUNED), "force PID integral gain")
-    force_kd: float = declare(0.0, Field("s/N", 0.0, math.inf, _TUNED), "force PID derivative gain")
+    force_kp: float = declare(0.01, Field("1/N", 0.0, math.inf, _PER_AREA),
+                              "force PID proportional gain, duty per N at the reference valve area")
+    force_ki: float = declare(0.01, Field("1/(N s)", 0.0, math.inf, _PER_AREA),
+                              "force PID integral gain, at the reference valve area")
+    force_kd: float = declare(0.0, Field("s/N", 0.0, math.inf, _PER_AREA),
+                              "force PID derivative gain, at the reference valve area")
     force_filter_time: float = declare(0.02, Field("s", 0.0, math.inf, _TUNED), "force PID derivative filter")
     estimator_bandwidth: float = declare(12.0, Field("rad/s", source=_TUNED, **_POSITIVE),
                                          "knee tracking filter bandwidth")
@@ -75,4 +90,11 @@ def gain_names() -> list[str]:
     return list(declared(FeedbackGains))
 
 
-__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "gain_names"]
+def valve_gain_factor(nominal: TwinParams) -> float:
+    """A_ref / A_nominal: the factor on the force PID's gains for a model with the valve
+    area ``nominal.valve_area_max`` (exactly 1 at the reference area; module docstring)."""
+    return REFERENCE_VALVE_AREA_M2 / float(nominal.valve_area_max)
+
+
+__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "gain_names", "REFERENCE_VALVE_AREA_M2",
+           "valve_gain_factor"]

@@ -42,7 +42,10 @@ Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings o
    torque is still exact and both forces stay positive; the split is continuous there.
 4. **Force PIDs.** One :class:`~hurex_mj.controllers.pid.PID` per PMA on the load-cell
    error gives the valve duty in [-1, 1] (derivative on the measurement through a
-   first-order filter, back-calculation anti-windup, saturation).
+   first-order filter, back-calculation anti-windup, saturation). Its gains are the
+   declared ones times A_ref / A_nominal (:func:`~hurex_mj.controllers.gains.valve_gain_factor`):
+   the force rate a duty gives is proportional to the valve area, so the loop gain stays
+   that of the tuning whatever valve the nominal model has (factor 1 at the paper's valve).
 
 ``cocontraction_force`` is F_n (N). The controller is built from the NOMINAL parameters
 (``nominal``); it never sees the plant's. Its gains are a frozen
@@ -56,7 +59,7 @@ import dataclasses
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
-from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names
+from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names, valve_gain_factor
 from hurex_mj.controllers.pid import PID
 from hurex_mj.core.fields import Spec
 from hurex_mj.physics.params import TwinParams
@@ -125,8 +128,11 @@ class ImpedancePID:
         self.estimator = TrackingFilter(g.estimator_bandwidth, self.sample_time, damping=g.estimator_damping)
         #: The largest knee acceleration the nominal device can give, rad/s^2 (eq 1 and 10).
         self.acceleration_limit = knee_acceleration_limit(self.nominal)
+        #: A_ref / A_nominal on the force PID's gains: the same loop gain with any valve.
+        self.valve_gain_factor = valve_gain_factor(self.nominal)
+        scale = self.valve_gain_factor
         self.force_pids = tuple(
-            PID(g.force_kp, g.force_ki, g.force_kd, sample_time=self.sample_time,
+            PID(g.force_kp * scale, g.force_ki * scale, g.force_kd * scale, sample_time=self.sample_time,
                 derivative_filter_time=g.force_filter_time, output_limits=(-1.0, 1.0), anti_windup=g.anti_windup)
             for _ in range(2))
         self.reset()
