@@ -8,6 +8,7 @@
 | `demo` | :mod:`hurex_mj.cli.demo` |
 | `bench` | :mod:`hurex_mj.cli.bench` |
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
+| `sweep SPEC`, `sweep-schema` | :mod:`hurex_mj.cli.sweep` |
 
 Exit status: 0 success; 2 bad input (scenario file, option value: any
 :class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
@@ -28,6 +29,7 @@ import warnings
 from typing import Sequence
 
 from hurex_mj.cli import bench, demo, info, paper, run, video
+from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -51,6 +53,8 @@ COMMANDS: dict[str, Command] = {
     "demo": demo.COMMAND,
     "bench": bench.COMMAND,
     "video": video.COMMAND,
+    "sweep": sweep_cli.COMMAND,
+    "sweep-schema": sweep_cli.SCHEMA,
 }
 
 
@@ -94,6 +98,6 @@ def run_command(argv: Sequence[str]) -> int:
         print(f"{PROG}: internal error ({type(exc).__name__}: {one_line(exc)}); this is a bug, please report it "
               "with the traceback above", file=sys.stderr)
         return EXIT_FAILED
-    if args.command in ("run", "paper"):
+    if args.command in ("run", "paper", "sweep"):
         print(f"{PROG} {args.command}: {time.perf_counter() - tic:.1f} s", file=sys.stderr)
     return status

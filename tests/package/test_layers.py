@@ -39,7 +39,7 @@ DEFERRED = {
     ("hurex_mj.experiments.runs", "hurex_mj.video"): "video is an optional extra (Pillow, imageio-ffmpeg)",
 }
 #: Third-party modules that may be imported inside functions: optional extras.
-OPTIONAL = {"PIL", "imageio_ffmpeg", "tqdm", "scipy", "numba", "ray"}
+OPTIONAL = {"PIL", "imageio_ffmpeg", "tqdm", "scipy", "numba", "ray", "pyarrow"}
 MAX_LINES = 420
 
 
