@@ -91,7 +91,7 @@ def answer(rows: Sequence[dict[str, Any]], keys: Sequence[str], spec: Mapping[st
     for r in mine:
         groups.setdefault(tuple(r[k] for k in others), []).append(r)
     found = []
-    for combo, runs in sorted(groups.items(), key=lambda item: repr(item[0])):
+    for combo, runs in sorted(groups.items(), key=lambda item: tuple((str(type(v)), v) for v in item[0])):
         runs = sorted(runs, key=lambda r: r[axis])
 
         def meets(r: dict[str, Any]) -> bool:

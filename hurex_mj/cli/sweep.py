@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from tqdm import tqdm
@@ -57,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _progress(total_label: str):
     """A done/failed/elapsed/remaining bar on a terminal, else a line every 5 % of the runs."""
-    state: dict = {}
+    state: dict = {"start": time.perf_counter()}
 
     def show(done: int, failed: int, total: int) -> None:
         if "bar" not in state:
@@ -68,7 +69,7 @@ def _progress(total_label: str):
         bar.set_postfix_str(f"{failed} failed", refresh=False)
         bar.update(done - bar.n)
         if bar.disable and (done == total or done % max(1, total // 20) == 0):
-            print(f"{total_label}: {done}/{total} runs, {failed} failed, {bar.format_dict['elapsed']:.0f} s",
+            print(f"{total_label}: {done}/{total} runs, {failed} failed, {time.perf_counter() - state['start']:.0f} s",
                   file=sys.stderr, flush=True)
         if done == total:
             bar.close()

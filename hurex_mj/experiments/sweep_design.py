@@ -164,7 +164,14 @@ def check_axis_bounds(spec: SweepSpec, duration: float | None = None) -> None:
 
 def build_cases(spec: SweepSpec, duration: float | None = None, limit: int | None = None) -> list[Case]:
     """Every case of the spec (the first `limit` with a limit), each checked as a scenario
-    (SweepError naming the case, its values and the scenario key otherwise)."""
+    (SweepError naming the spec file, the case, its values and the scenario key otherwise)."""
+    try:
+        return _build_cases(spec, duration, limit)
+    except SweepError as exc:
+        raise (exc.in_file(spec.source) if spec.source is not None else exc) from None
+
+
+def _build_cases(spec: SweepSpec, duration: float | None, limit: int | None) -> list[Case]:
     check_axis_bounds(spec, duration)
     points = design_points(spec)
     if limit is not None:
