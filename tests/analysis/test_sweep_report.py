@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-import tomllib
+import sys
 
 import numpy as np
 import pytest
@@ -11,6 +11,11 @@ import pytest
 from hurex_mj.analysis.sweep_report import answer, summary
 from hurex_mj.analysis.sweep_table import columns, rows
 from hurex_mj.core.toml_text import dumps
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
 
 
 def _row(case: str, controller: str, rmse: float | None, **values) -> dict:
