@@ -42,6 +42,7 @@ test-fast: install
 # The generated tables of the READMEs, from the declarations (tests fail when they are stale).
 docs: install
 	$(BIN)/hurex-mj schema --update scenarios/README.md
+	$(BIN)/hurex-mj sweep-schema --update scenarios/sweeps/README.md
 	$(BIN)/hurex-mj params --update README.md
 	$(MAKE) install
 

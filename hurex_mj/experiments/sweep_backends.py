@@ -19,6 +19,7 @@ worker died (Ray's own `max_retries`); a task still lost is reported the same wa
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import time
 import traceback
@@ -154,9 +155,10 @@ class RayBackend:
         started = not ray.is_initialized()
         if started:
             if self.address:
-                ray.init(address=self.address, log_to_driver=False)
+                ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
             else:
-                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
+                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False,
+                         logging_level=logging.WARNING)
         remote = ray.remote(num_cpus=1)(self.runner)
         capacity = max(1, int(ray.cluster_resources().get("CPU", self.workers)))
         queue = iter(_groups(tasks, self.group_size))
