@@ -143,20 +143,10 @@ def write_worst(out: Path, rows: Sequence[dict[str, Any]], controllers: Sequence
     return written
 
 
-def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary,
-                 case_data: Mapping[str, Mapping[str, Any]], figures: Mapping[str, Path], command: str = "",
-                 elapsed_s: float = 0.0, pending: int = 0) -> Path:
-    """SWEEP.md (and worst/*.toml) in `out`; returns its path."""
-    worst = write_worst(out, rows, spec.controllers, spec.worst, case_data, spec.name)
-    done = len(rows)
-    lines = [f"# Sweep `{spec.name}`", "", spec.description, "",
-             f"Base scenario `{Path(spec.base).name}`; {spec.design} design over "
-             + ", ".join(f"`{k}`" for k in spec.keys) + f"; {spec.cases} cases x {len(spec.controllers)} controllers "
-             f"= {spec.cases * len(spec.controllers)} runs: {done} done, {pending} not run yet"
-             + (" (run the same command again to run them)" if pending else "") + ".",
-             "", f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
-             + (f" by `{command}`" if command else "") + f"; this invocation took {elapsed_s:.1f} s.", ""]
-    lines += ["## Summary per controller", "",
+def summary_lines(rows: Sequence[dict[str, Any]], spec: SpecSummary, level: str = "##") -> list[str]:
+    """The summary table per controller, the pressure margin and the answer, as Markdown
+    lines under headings of `level` (also used by REPORT.md)."""
+    lines = [f"{level} Summary per controller", "",
               f"RMSE in deg, air in g; 'within' = fraction of runs with RMSE <= {spec.within_deg:g} deg (a failed run "
               "counts as not within); pressures in bar gauge, the PMA rating is "
               f"{PMA_RATING_BAR:g} bar.", "",
@@ -177,7 +167,7 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary
                       "the supply pressure)."]
     if spec.answer is not None:
         a = spec.answer
-        lines += ["", f"## Smallest `{a['axis']}` with {controller_label(a['controller'])} `{a['metric']}` <= "
+        lines += ["", f"{level} Smallest `{a['axis']}` with {controller_label(a['controller'])} `{a['metric']}` <= "
                       f"{a['at_most']:g}", "", "From this value on, every larger one of the grid meets the threshold "
                       "('-': no value of the grid does).", ""]
         found = answer(rows, spec.keys, a)
@@ -190,6 +180,23 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary
                          f"{_fmt(row.get(a['metric']))} | {_fmt(row.get('air_used_g'))} | "
                          f"{_fmt(row.get('peak_pressure_bar'))} | {_fmt(row.get('supply_margin_bar'))} | "
                          f"{_fmt(row['best'])} |")
+    return lines
+
+
+def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary,
+                 case_data: Mapping[str, Mapping[str, Any]], figures: Mapping[str, Path], command: str = "",
+                 elapsed_s: float = 0.0, pending: int = 0) -> Path:
+    """SWEEP.md (and worst/*.toml) in `out`; returns its path."""
+    worst = write_worst(out, rows, spec.controllers, spec.worst, case_data, spec.name)
+    done = len(rows)
+    lines = [f"# Sweep `{spec.name}`", "", spec.description, "",
+             f"Base scenario `{Path(spec.base).name}`; {spec.design} design over "
+             + ", ".join(f"`{k}`" for k in spec.keys) + f"; {spec.cases} cases x {len(spec.controllers)} controllers "
+             f"= {spec.cases * len(spec.controllers)} runs: {done} done, {pending} not run yet"
+             + (" (run the same command again to run them)" if pending else "") + ".",
+             "", f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
+             + (f" by `{command}`" if command else "") + f"; this invocation took {elapsed_s:.1f} s.", ""]
+    lines += summary_lines(rows, spec, "##")
     lines += ["", "## Worst runs", "", "Each file is the case's scenario with that controller: `hurex-mj run "
               "worst/<file>` repeats the run.", "", "| controller | case | swept values | RMSE, deg | status | file |",
               "|---|---|---|---|---|---|"]
@@ -209,4 +216,4 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary
     return write_text(out / "SWEEP.md", "\n".join(lines))
 
 
-__all__ = ["SpecSummary", "summary", "answer", "write_report", "write_worst", "PMA_RATING_BAR"]
+__all__ = ["SpecSummary", "summary", "answer", "summary_lines", "write_report", "write_worst", "PMA_RATING_BAR"]

@@ -8,11 +8,14 @@ import sys
 from pathlib import Path
 
 from hurex_mj.analysis.report import command_line
+from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
 from hurex_mj.core.fields import Field, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
 from hurex_mj.experiments.sets import SET_CHOICES
+from hurex_mj.experiments.sweep_backends import WorkerDied
+from hurex_mj.experiments.sweep_paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
 from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.options import FPS, parse_size
 
@@ -46,6 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-gain-study", action="store_true",
                         help="skip the gain study of the noise claim (both controllers at 0.1-1x the feedback gains "
                              "on the nominal, noise and +-50 %% runs)")
+    parser.add_argument("--sweeps", action="store_true",
+                        help="also run the shipped sweeps (scenarios/sweeps: robustness, valve_sizing) into "
+                             "<out>/sweeps/ and add their summaries to REPORT.md (long: about 35 min on 2 cores with "
+                             "today's Python callbacks; resumable)")
     parser.add_argument("--video", action="store_true",
                         help="also render each run to <out>/<scenario>/<controller>/video.mp4 (each run is "
                              "simulated once, while rendering; needs an OpenGL context: MUJOCO_GL=egl)")
@@ -61,6 +68,7 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--video-size and --video-fps need --video")
     video = (VideoSettings(size=args.video_size or VIDEO_SIZE, fps=args.video_fps or VIDEO_FPS)
              if args.video else None)
+    specs = check_shipped_sweeps(args.out, duration=args.duration) if args.sweeps else []
     try:
         result = run_paper(args.out, duration=args.duration, workers=args.workers, scenarios=args.scenarios,
                            figures=not args.no_figures, command=command_line(args.argv), sets=args.set_name,
@@ -78,8 +86,17 @@ def handle(args: argparse.Namespace) -> int:
     for failure in result.failures:
         print(f"{PROG}: {failure['scenario']} / {failure['controller']} failed: {failure['type']}: "
               f"{failure['message']}", file=sys.stderr)
+    status = result.exit_code
+    if specs:
+        try:
+            done = run_shipped_sweeps(specs, args.out, workers=args.workers, duration=args.duration,
+                                      say=lambda line: print(line, file=sys.stderr, flush=True))
+        except (MissingPyarrow, WorkerDied) as exc:
+            raise CommandFailed(f"--sweeps: {one_line(exc)}") from None
+        add_to_report(result.report, report_section(done, args.out))
+        status = status or max(r.exit_code for _, r in done)
     print(result.report)
-    return result.exit_code
+    return status
 
 
 COMMAND = Command("the paper's experiments with both controllers: metrics.json and REPORT.md", add_arguments, handle)

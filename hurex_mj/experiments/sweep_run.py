@@ -51,6 +51,8 @@ class SweepResult:
     stale_files: int = 0
     elapsed_s: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
+    #: The table's rows (:func:`hurex_mj.analysis.sweep_table.rows`) as last written.
+    rows: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -150,7 +152,7 @@ def finish(spec: SweepSpec, cases: Sequence[Case], out: Path, result: SweepResul
     records = results(out, cases, spec.controllers)
     matched = {run_file(out, r["case"], r["controller"]).name for r in records}
     result.stale_files = sum(1 for p in (out / "cases").glob("*.json") if p.name not in matched)
-    rows = sweep_table.rows(records, spec.keys)
+    rows = result.rows = sweep_table.rows(records, spec.keys)
     result.failed = sum(1 for r in rows if r["status"] != "ok")
     result.files.update(sweep_table.write_table(rows, out))
     result.files.update(sweep_plots.plot_sweep(rows, spec.keys, spec.design, spec.controllers, out / "plots"))
