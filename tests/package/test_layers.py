@@ -41,7 +41,7 @@ DEFERRED = {
                                                               "so the Python backend works without numba",
 }
 #: Third-party modules that may be imported inside functions: optional extras.
-OPTIONAL = {"PIL", "imageio_ffmpeg", "tqdm", "scipy", "numba", "ray"}
+OPTIONAL = {"PIL", "imageio_ffmpeg", "tqdm", "scipy", "numba", "ray", "pyarrow"}
 MAX_LINES = 420
 
 
