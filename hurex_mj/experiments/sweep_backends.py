@@ -94,7 +94,9 @@ class Backend(Protocol):
     def run(self, tasks: Sequence[Task]) -> Iterator[dict[str, Any]]: ...
 
 
-def _groups(tasks: Sequence[Task], size: int) -> list[list[Task]]:
+def _groups(tasks: Sequence[Task], size: int, workers: int = 1) -> list[list[Task]]:
+    """Groups of at most `size` tasks, small enough that every one of `workers` gets one."""
+    size = max(1, min(size, -(-len(tasks) // max(1, workers))))
     return [list(tasks[k:k + size]) for k in range(0, len(tasks), size)]
 
 
@@ -109,7 +111,7 @@ class LocalBackend:
     name: str = "local"
 
     def run(self, tasks: Sequence[Task]) -> Iterator[dict[str, Any]]:
-        groups = _groups(tasks, self.group_size)
+        groups = _groups(tasks, self.group_size, self.workers)
         if self.workers <= 1 or len(groups) <= 1:
             for group in groups:
                 yield from self.runner(group)
@@ -161,7 +163,7 @@ class RayBackend:
                          logging_level=logging.WARNING)
         remote = ray.remote(num_cpus=1)(self.runner)
         capacity = max(1, int(ray.cluster_resources().get("CPU", self.workers)))
-        queue = iter(_groups(tasks, self.group_size))
+        queue = iter(_groups(tasks, self.group_size, capacity))
         pending: dict[Any, list[Task]] = {}
         try:
             while True:
@@ -195,15 +197,22 @@ def import_ray() -> Any:
     return ray
 
 
-BACKENDS: dict[str, type] = {"local": LocalBackend, "ray": RayBackend}
+#: ``local``: this machine's cores, one process per worker, each stepping groups of runs in
+#: lockstep; ``processes``: the same pool with one run at a time per worker; ``ray``: groups
+#: in lockstep as Ray tasks.
+BACKENDS: dict[str, type] = {"local": LocalBackend, "processes": LocalBackend, "ray": RayBackend}
 
 
 def make_backend(name: str, workers: int, address: str | None = None) -> Backend:
     """The backend `name` (:data:`BACKENDS`) with `workers` processes; `address` is Ray's."""
+    from hurex_mj.experiments.sweep_lockstep import GROUP_SIZE, run_lockstep_group  # it imports this module
+
     if name == "ray":
         import_ray()  # before any case runs: a missing extra is said at once
-        return RayBackend(workers=workers, address=address)
-    return BACKENDS[name](workers=workers)
+        return RayBackend(workers=workers, address=address, group_size=GROUP_SIZE, runner=run_lockstep_group)
+    if name == "processes":
+        return LocalBackend(workers=workers, name="processes")
+    return LocalBackend(workers=workers, group_size=GROUP_SIZE, runner=run_lockstep_group)
 
 
 __all__ = ["Task", "Backend", "LocalBackend", "RayBackend", "BACKENDS", "make_backend", "run_task", "run_group",
