@@ -250,13 +250,14 @@ def _sampled_state(p, start, t):
     s = (t - _get(p, times + i)) / h
     p0, p1 = _get(p, angles + i), _get(p, angles + i + 1)
     m0, m1 = _get(p, slopes + i) * h, _get(p, slopes + i + 1) * h
-    s2, s3 = s ** 2.0, s ** 3.0  # float powers, as CPython evaluates s**2 and s**3
+    s2 = s * s  # products, as the Python trajectory computes them (a pow call may be simplified)
+    s3 = s2 * s
     h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
     d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
     a00, a10, a01, a11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
     angle = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
     velocity = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
-    acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / h ** 2.0
+    acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / (h * h)
     return angle, velocity, acceleration
 
 
