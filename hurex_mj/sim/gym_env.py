@@ -174,8 +174,9 @@ class KneeGymEnv(gymnasium.Env):
         """(observation, reward, terminated, truncated, info) after the twin took one action."""
         self._step_index += 1
         twin = self.twin
-        observation = self._observation(twin.measure())
-        error = twin.knee - self.reference.sample(twin.time).angle
+        ref = self.reference.sample(twin.time)  # a measurement is stamped with the time it is taken
+        observation = self._observation(twin.measure(), ref)
+        error = twin.knee - ref.angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
         truncated = self._step_index >= self.n_steps
         self._running = not truncated
@@ -191,8 +192,10 @@ class KneeGymEnv(gymnasium.Env):
             "physically_impossible": True, "error": str(exc), "time": float(exc.time if exc.time is not None
                                                                             else self.twin.time)}
 
-    def _observation(self, measurement) -> np.ndarray:
-        ref = self.reference.sample(measurement.time)
+    def _observation(self, measurement, ref=None) -> np.ndarray:
+        """The 11 observations: `measurement` and the reference sample at its time (`ref`, if taken)."""
+        if ref is None:
+            ref = self.reference.sample(measurement.time)
         forces, pressures = measurement.cable_forces, measurement.pressures_bar
         return np.array((measurement.knee, measurement.knee_velocity, measurement.hip, forces[0], forces[1],
                          pressures[0], pressures[1], ref.angle, ref.velocity, ref.acceleration, ref.hip_angle),
