@@ -88,9 +88,15 @@ def actuator_bias(contraction_pct, atmosphere_pa):
 
 
 def actuator_force(contraction_pct, pressure_pa, atmosphere_pa, force_min):
-    """The PMA actuator's tendon force, N, as MuJoCo applies it: gain P + bias clamped to
-    the actuator's forcerange [force_min, 0] (a cable pulls, never pushes)."""
-    force = actuator_gain(contraction_pct) * pressure_pa + actuator_bias(contraction_pct, atmosphere_pa)
+    """The PMA actuator's tendon force with eq 10, N (see :func:`tendon_force`)."""
+    return tendon_force(actuator_gain(contraction_pct), actuator_bias(contraction_pct, atmosphere_pa), pressure_pa,
+                        force_min)
+
+
+def tendon_force(gain, bias, pressure_pa, force_min):
+    """A PMA actuator's tendon force, N, as MuJoCo applies it: gain P + bias clamped to the
+    actuator's forcerange [force_min, 0] (a cable pulls, never pushes)."""
+    force = gain * pressure_pa + bias
     if force > 0.0:
         return 0.0
     if force < force_min:

@@ -31,7 +31,9 @@ from typing import Callable, Iterator, Protocol, Sequence
 import mujoco
 
 from hurex_mj.core.units import PERCENT_PER_M
+from hurex_mj.physics import mckibben
 from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.hip import Trajectory
 from hurex_mj.plant.layout import (
@@ -45,7 +47,7 @@ from hurex_mj.plant.layout import (
 from hurex_mj.plant.model import (
     ACT_AIR_IN,
     ACT_AIR_OUT,
-    ACT_PRESSURE,
+    ACT_HYSTERESIS,
     KneeIndices,
     install_callbacks,
     installed_callbacks,
@@ -99,7 +101,8 @@ class PneumaticCallbacks:
     backend = "python"
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
-                 valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = ()) -> None:
+                 valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = (),
+                 muscle: McKibbenParams | None = None) -> None:
         self.model = model
         self.data = data
         self.valves = valves
@@ -113,6 +116,11 @@ class PneumaticCallbacks:
         self._dt = float(params.timestep)
         self._coefs = (-params.pulley_radius, params.pulley_radius)  # tendon coefficients on the knee, m
         self._force_min = float(model.actuator_forcerange[indices.pma_actuators[0], 0])
+        #: The physical muscle (None: eq 10) and the offset of the pressure in a PMA's act.
+        self.muscle = muscle
+        self._pressure_offset = indices.pma_pressure[0] - indices.pma_act_adr[0]
+        if muscle is not None:
+            self._gain_args, self._bias_args = muscle.gain_args(), muscle.bias_args()
         self._depth = 0
 
     # ---- install / restore ----
@@ -185,7 +193,7 @@ class PneumaticCallbacks:
             return self._other_actuator("dyn", 0.0, m, d, i)
         adr = self._idx.pma_act_adr[pma]
         air = self._air
-        pressure = d.act[adr + ACT_PRESSURE]
+        pressure = d.act[adr + self._pressure_offset]
         contraction = air.contraction_at_zero_angle - d.actuator_length[i]
         inlet_area, exhaust_area = self.valves.areas(pma, d.ctrl[i])
         cf, cr, g, ch, un = air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked
@@ -198,7 +206,13 @@ class PneumaticCallbacks:
         act_dot = d.act_dot  # one view of the array for the three writes
         act_dot[adr + ACT_AIR_IN] = inflow
         act_dot[adr + ACT_AIR_OUT] = outflow
-        act_dot[adr + ACT_PRESSURE] = rate
+        act_dot[adr + self._pressure_offset] = rate
+        if self.muscle is not None:  # Maxwell-slip states follow the contraction rate (ratio per s)
+            ratio_rate = -d.actuator_velocity[i] / self.muscle.rest_length
+            act, slips = d.act, self.muscle.slips
+            for j in range(mckibben.ELEMENTS):
+                act_dot[adr + ACT_HYSTERESIS + j] = mckibben.maxwell_slip_rate(act[adr + ACT_HYSTERESIS + j],
+                                                                               ratio_rate, slips[j])
         user = d.userdata
         user[U_PREDICTED_PRESSURE[pma]] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
         user[U_PREDICTED_FOR[pma]] = user[U_CURRENT_STEP] + 1.0
@@ -209,6 +223,8 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("gain", 1.0, m, d, i)
+        if self.muscle is not None:
+            return self._physical(d, i, pma)[0]
         return kernel.actuator_gain((self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M)
 
     def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
@@ -216,8 +232,20 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("bias", 0.0, m, d, i)
+        if self.muscle is not None:
+            return self._physical(d, i, pma)[1]
         c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
         return kernel.actuator_bias(c_pct, self._air.atmosphere_pa)
+
+    def _physical(self, d: mujoco.MjData, i: int, pma: int) -> tuple[float, float]:
+        """(gain N/Pa abs, bias N) of the physical muscle's tendon force: the pull is
+        g (P - atmosphere) + b (McKibben law at the hysteresis state), the tendon force its negative."""
+        contraction = self._air.contraction_at_zero_angle - d.actuator_length[i]
+        adr, act = self._idx.pma_act_adr[pma] + ACT_HYSTERESIS, d.act
+        w0, w1, w2 = act[adr], act[adr + 1], act[adr + 2]
+        g = mckibben.gain(contraction, w0, w1, w2, *self._gain_args)
+        b = mckibben.bias(contraction, w0, w1, w2, *self._bias_args)
+        return -g, g * self._air.atmosphere_pa - b
 
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Hip drive (computed torque) and external knee torques, before the actuation stage."""
@@ -292,8 +320,12 @@ class PneumaticCallbacks:
                    + self._kp * (angle - d.qpos[idx.hip_qpos]))
         cable_torque = 0.0
         for k, act_id in enumerate(idx.pma_actuators):
-            c_pct = (air.contraction_at_zero_angle - d.actuator_length[act_id]) * PERCENT_PER_M
-            force = kernel.actuator_force(c_pct, d.act[idx.pma_pressure[k]], air.atmosphere_pa, self._force_min)
+            pressure = d.act[idx.pma_pressure[k]]
+            if self.muscle is None:
+                c_pct = (air.contraction_at_zero_angle - d.actuator_length[act_id]) * PERCENT_PER_M
+                force = kernel.actuator_force(c_pct, pressure, air.atmosphere_pa, self._force_min)
+            else:
+                force = kernel.tendon_force(*self._physical(d, act_id, k), pressure, self._force_min)
             cable_torque += self._coefs[k] * force
         k, h = idx.knee_dof, idx.hip_dof
         f_knee = d.qfrc_passive[k] - d.qfrc_bias[k] + knee_torque + cable_torque

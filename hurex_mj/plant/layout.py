@@ -17,21 +17,30 @@ load) is evaluated by the Python control callback instead.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import namedtuple
 from typing import Any, Sequence
+
+from hurex_mj.physics.mckibben import McKibbenParams
 
 #: First word of a twin's parameter vector: an arbitrary double no other model will hold
 #: at the start of its first custom numeric (tells the callbacks "this model is a twin").
 MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
-LAYOUT_VERSION = 1.0
+LAYOUT_VERSION = 2.0
 NUMERIC_NAME = "hurex_mj"
 #: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
 BACKENDS = ("native", "python")
-#: Offsets of a PMA actuator's three ``act`` elements from its ``actuator_actadr``:
-#: air drawn from the supply (kg), air vented (kg), absolute pressure (Pa).
-ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE = 0, 1, 2
+#: Offsets of a PMA actuator's ``act`` elements from its ``actuator_actadr``: air drawn
+#: from the supply (kg), air vented (kg), then with the physical muscle its hysteresis
+#: states, and last (MuJoCo's force uses the last element) the absolute pressure (Pa).
+ACT_AIR_IN, ACT_AIR_OUT, ACT_HYSTERESIS = 0, 1, 2
+ACT_PRESSURE = 2  # the eq 10 muscle, which has no hysteresis state
+#: The PMA muscle laws: eq 10 (the paper's fit, what the controllers assume) or the
+#: physical McKibben law with hysteresis (:mod:`hurex_mj.physics.mckibben`).
+MUSCLES = ("eq10", "physical")
+MUSCLE_EQ10, MUSCLE_PHYSICAL = 0.0, 1.0
 
 # ---- the parameter vector (model custom numeric) ----
 _NAMES = (
@@ -50,6 +59,9 @@ _NAMES = (
     "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
+    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL), the pressure's offset in a PMA's act, and
+    # the physical law's constants in the field order of McKibbenParams
+    "muscle", "pressure_offset", *(f"mk_{f.name}" for f in dataclasses.fields(McKibbenParams)),
 )
 #: Index of every named word of the parameter vector (``W.supply_pa`` ...; a namedtuple, so
 #: compiled code reads the indices as constants).
@@ -97,10 +109,13 @@ def parameter_vector(header: dict[str, float], hip: tuple[float, ...] | None,
     Without a compiled hip or loads, ``native_control`` is 0 and no record follows.
     """
     missing = set(_NAMES) - set(header) - {"magic", "version", "native_control", "hip_start", "loads_start",
-                                            "load_count"}
+                                            "load_count"} - {n for n in _NAMES if n.startswith("mk_")}
     if missing:
         raise KeyError(f"parameter vector lacks {sorted(missing)}")
     words = [math.nan] * HEADER_SIZE
+    for name in _NAMES:
+        if name.startswith("mk_"):
+            words[P[name]] = 0.0  # unused by the eq 10 muscle
     for name, value in header.items():
         words[P[name]] = float(value)
     words[P["magic"]], words[P["version"]] = MAGIC, LAYOUT_VERSION

@@ -19,7 +19,15 @@ from dm_control import mjcf
 
 from hurex_mj.core.resources import asset_path
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.plant.layout import ACT_AIR_IN, ACT_AIR_OUT, ACT_PRESSURE, HEADER_SIZE, NUMERIC_NAME, USERDATA_SIZE
+from hurex_mj.plant.layout import (
+    ACT_AIR_IN,
+    ACT_AIR_OUT,
+    ACT_HYSTERESIS,
+    ACT_PRESSURE,
+    HEADER_SIZE,
+    NUMERIC_NAME,
+    USERDATA_SIZE,
+)
 
 #: Radius of the thin-rod model used for the inertia about the shank's long axis, m.
 _LIMB_RADIUS_M = 0.05
@@ -36,12 +44,15 @@ def _rod_inertia(mass: float, length: float) -> list[float]:
     return [transverse, transverse, axial]
 
 
-def build_mjcf(params: TwinParams, scene: bool = True, parameter_words: int = HEADER_SIZE) -> mjcf.RootElement:
+def build_mjcf(params: TwinParams, scene: bool = True, parameter_words: int = HEADER_SIZE,
+               hysteresis_states: int = 0) -> mjcf.RootElement:
     """The MJCF tree of the knee (with floor, light and cameras if `scene`) for `params`.
 
     It carries room for the callbacks' parameter vector (a custom numeric of
     `parameter_words` words, filled after compiling) and their per-data step bookkeeping
-    (``nuserdata``), see :mod:`hurex_mj.plant.layout`.
+    (``nuserdata``), see :mod:`hurex_mj.plant.layout`. `hysteresis_states` extra ``act``
+    elements per PMA hold the physical muscle's hysteresis (before the pressure, which
+    stays last).
     """
     path = asset_path("hurex_knee", "scene.xml" if scene else "hurex_knee.xml")
     root = mjcf.from_path(str(path))
@@ -65,6 +76,9 @@ def build_mjcf(params: TwinParams, scene: bool = True, parameter_words: int = HE
     knee.damping = params.knee_friction
     knee.range = [-params.knee_limit, params.knee_limit]
 
+    if hysteresis_states:
+        for name in ("flexor_pma", "extensor_pma"):
+            root.find("actuator", name).actdim = 3 + hysteresis_states
     root.find("tendon", "flexor_cable").joint[0].coef = -params.pulley_radius
     root.find("tendon", "extensor_cable").joint[0].coef = params.pulley_radius
     root.find("geom", "pulley_disc").size = [params.pulley_radius, 0.012]
@@ -91,7 +105,7 @@ class KneeIndices:
     knee_dof: int
     pma_actuators: tuple[int, int]
     pma_act_adr: tuple[int, int]
-    #: ``act`` index of each PMA's pressure (Pa abs), air in and air out (kg).
+    #: ``act`` index of each PMA's pressure (Pa abs, its last element), air in and air out (kg).
     pma_pressure: tuple[int, int]
     pma_air_in: tuple[int, int]
     pma_air_out: tuple[int, int]
@@ -99,6 +113,8 @@ class KneeIndices:
     knee_mass_diag: int
     hip_mass_diag: int
     hip_knee_mass: int
+    #: ``act`` indices of each PMA's hysteresis states (empty with the eq 10 muscle).
+    pma_hysteresis: tuple[tuple[int, ...], tuple[int, ...]] = ((), ())
 
 
 def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
@@ -115,6 +131,8 @@ def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
         raise RuntimeError("expected the knee dof to follow the hip dof in the kinematic chain")
     pmas = (aid("flexor_pma"), aid("extensor_pma"))
     act_adr = (int(model.actuator_actadr[pmas[0]]), int(model.actuator_actadr[pmas[1]]))
+    act_num = int(model.actuator_actnum[pmas[0]])
+    hysteresis = tuple(tuple(range(a + ACT_HYSTERESIS, a + act_num - 1)) for a in act_adr)
     # Sparse lower-triangular M (MuJoCo 4: d.M, CSR by rows M_rowadr / M_rownnz / M_colind).
     row = int(model.M_rowadr[knee_dof])
     cols = list(model.M_colind[row: row + model.M_rownnz[knee_dof]])
@@ -123,7 +141,7 @@ def resolve_indices(model: mujoco.MjModel) -> KneeIndices:
     return KneeIndices(
         hip_qpos=int(model.jnt_qposadr[hip]), knee_qpos=int(model.jnt_qposadr[knee]),
         hip_dof=hip_dof, knee_dof=knee_dof, pma_actuators=pmas,
-        pma_act_adr=act_adr, pma_pressure=tuple(a + ACT_PRESSURE for a in act_adr),
+        pma_act_adr=act_adr, pma_pressure=tuple(a + act_num - 1 for a in act_adr), pma_hysteresis=hysteresis,
         pma_air_in=tuple(a + ACT_AIR_IN for a in act_adr), pma_air_out=tuple(a + ACT_AIR_OUT for a in act_adr),
         hip_actuator=aid("hip_drive"),
         knee_mass_diag=row + cols.index(knee_dof), hip_mass_diag=hip_row + hip_cols.index(hip_dof),

@@ -10,12 +10,15 @@ carries its own constants and one compiled function serves every twin and thread
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from typing import Any, Callable, Sequence
 
 import mujoco
 
 from hurex_mj.core.fields import FieldError
+from hurex_mj.physics import mckibben
+from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import callbacks, layout
 from hurex_mj.plant.callbacks import HIP_DRIVE_BANDWIDTH, HIP_DRIVE_DAMPING_RATIO, KneeLoad, PneumaticCallbacks
@@ -38,7 +41,8 @@ def valve_words(valves: ValveBank) -> dict[str, float] | None:
 
 
 def parameter_words(params: TwinParams, valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad],
-                    indices: KneeIndices | None = None, force_min: float = -1.0e5) -> list[float] | None:
+                    indices: KneeIndices | None = None, force_min: float = -1.0e5,
+                    muscle: McKibbenParams | None = None) -> list[float] | None:
     """The twin's parameter vector (None when the valves have no compiled form).
 
     Without `indices` (before compiling) the addresses are placeholders: the length is
@@ -55,7 +59,11 @@ def parameter_words(params: TwinParams, valves: ValveBank, hip: Trajectory, knee
         "contraction_at_zero_angle": air.contraction_at_zero_angle, "timestep": float(params.timestep),
         "hip_kp": HIP_DRIVE_BANDWIDTH ** 2, "hip_kv": 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH,
         "flexor_coef": -params.pulley_radius, "extensor_coef": params.pulley_radius, "force_min": force_min,
+        "muscle": layout.MUSCLE_EQ10 if muscle is None else layout.MUSCLE_PHYSICAL,
+        "pressure_offset": layout.ACT_PRESSURE if muscle is None else layout.ACT_HYSTERESIS + mckibben.ELEMENTS,
         **valve}
+    if muscle is not None:
+        header.update({f"mk_{f.name}": getattr(muscle, f.name) for f in dataclasses.fields(McKibbenParams)})
     addresses = ("flexor_actuator", "extensor_actuator", "flexor_actadr", "extensor_actadr", "hip_qpos",
                  "knee_qpos", "hip_dof", "knee_dof", "hip_actuator", "knee_mass_diag", "hip_mass_diag",
                  "hip_knee_mass")
@@ -78,9 +86,10 @@ class NativeCallbacks(PneumaticCallbacks):
     backend = "native"
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
-                 valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = ()) -> None:
-        super().__init__(model, data, params, indices, valves, hip, knee_loads)
-        words = parameter_words(params, valves, hip, knee_loads, indices, self._force_min)
+                 valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = (),
+                 muscle: McKibbenParams | None = None) -> None:
+        super().__init__(model, data, params, indices, valves, hip, knee_loads, muscle)
+        words = parameter_words(params, valves, hip, knee_loads, indices, self._force_min, muscle)
         if words is None:
             raise ValueError(f"the valve bank {type(valves).__name__} has no compiled form; use backend='python'")
         numeric = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, layout.NUMERIC_NAME)

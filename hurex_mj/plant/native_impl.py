@@ -14,16 +14,16 @@ Importing this module imports numba (the native backend's dependency).
 
 from __future__ import annotations
 
-import math
-
 import numba
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic, register_jitable
 
 from hurex_mj.core.units import PERCENT_PER_M
+from hurex_mj.physics import mckibben as _mckibben
 from hurex_mj.physics import pneumatic_kernel as _kernel
 from hurex_mj.plant import layout as L
+from hurex_mj.plant.native_records import hip_state, load_torque
 from hurex_mj.plant.native_struct import Offsets
 
 _jit = numba.njit(cache=True, nogil=True)
@@ -33,8 +33,13 @@ _jit = numba.njit(cache=True, nogil=True)
 #: so compiled code that calls these plain Python functions compiles their own source.
 KERNEL_FUNCTIONS = ("flow_function", "mass_flow", "eq10_offset_bar", "eq10_slope_bar_per_n", "volume_m3",
                     "volume_slope_m2", "pressure_rate", "actuator_gain", "actuator_bias", "actuator_force")
-for _name in KERNEL_FUNCTIONS:
+#: The same for the physical muscle law (hurex_mj.physics.mckibben).
+MUSCLE_FUNCTIONS = ("contraction_ratio", "tondu_gain", "elastic_force", "slip_state", "maxwell_slip_rate",
+                    "hysteresis_weight", "gain", "bias")
+for _name in KERNEL_FUNCTIONS + ("tendon_force",):
     register_jitable(getattr(_kernel, _name))
+for _name in MUSCLE_FUNCTIONS:
+    register_jitable(getattr(_mckibben, _name))
 mass_flow, volume_m3, volume_slope_m2 = _kernel.mass_flow, _kernel.volume_m3, _kernel.volume_slope_m2
 pressure_rate, actuator_gain = _kernel.pressure_rate, _kernel.actuator_gain
 actuator_bias, actuator_force = _kernel.actuator_bias, _kernel.actuator_force
@@ -139,7 +144,8 @@ def act_dyn(m, d, i, off):
         return 0.0
     adr = int(_get(p, L.W.flexor_actadr + pma))
     act, act_dot, user = _array(d, off[ACT]), _array(d, off[ACT_DOT]), _array(d, off[USERDATA])
-    pressure = _get(act, adr + L.ACT_PRESSURE)
+    offset = int(_get(p, L.W.pressure_offset))
+    pressure = _get(act, adr + offset)
     contraction = _get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i)
     inlet_area, exhaust_area = _valve_areas(p, pma, _get(_array(d, off[CTRL]), i))
     cf, cr, g = _get(p, L.W.discharge), _get(p, L.W.critical_ratio), _get(p, L.W.gamma)
@@ -153,7 +159,12 @@ def act_dyn(m, d, i, off):
                          _get(p, L.W.temperature))
     _set(act_dot, adr + L.ACT_AIR_IN, inflow)
     _set(act_dot, adr + L.ACT_AIR_OUT, outflow)
-    _set(act_dot, adr + L.ACT_PRESSURE, rate)
+    _set(act_dot, adr + offset, rate)
+    if _get(p, L.W.muscle) == L.MUSCLE_PHYSICAL:  # Maxwell-slip states follow the contraction rate
+        ratio_rate = -_get(_array(d, off[VELOCITY]), i) / _get(p, L.W.mk_rest_length)
+        for j in range(3):
+            slot = adr + L.ACT_HYSTERESIS + j
+            _set(act_dot, slot, _mckibben.maxwell_slip_rate(_get(act, slot), ratio_rate, _get(p, L.W.mk_slip0 + j)))
     _set(user, L.U_PREDICTED_PRESSURE[0] + pma, pressure + rate * _get(p, L.W.timestep))
     _set(user, L.U_PREDICTED_FOR[0] + pma, _get(user, L.U_CURRENT_STEP) + 1.0)
     return 0.0
@@ -163,8 +174,13 @@ def act_dyn(m, d, i, off):
 def act_gain(m, d, i, off):
     """d(tendon force)/d(P abs), N/Pa (eq 10 inverted); 1 (MuJoCo's default) for other models."""
     p = parameters(m, off)
-    if p == 0 or _pma_of(p, i) < 0:
+    if p == 0:
         return 1.0
+    pma = _pma_of(p, i)
+    if pma < 0:
+        return 1.0
+    if _get(p, L.W.muscle) == L.MUSCLE_PHYSICAL:
+        return _physical(p, d, off, i, pma)[0]
     return actuator_gain(_contraction_pct(p, d, off, i))
 
 
@@ -172,9 +188,31 @@ def act_gain(m, d, i, off):
 def act_bias(m, d, i, off):
     """Tendon force at P = 0 abs, N; 0 (MuJoCo's default) for other models."""
     p = parameters(m, off)
-    if p == 0 or _pma_of(p, i) < 0:
+    if p == 0:
         return 0.0
+    pma = _pma_of(p, i)
+    if pma < 0:
+        return 0.0
+    if _get(p, L.W.muscle) == L.MUSCLE_PHYSICAL:
+        return _physical(p, d, off, i, pma)[1]
     return actuator_bias(_contraction_pct(p, d, off, i), _get(p, L.W.atmosphere_pa))
+
+
+@_jit
+def _physical(p, d, off, i, pma):
+    """PneumaticCallbacks._physical: (gain N/Pa abs, bias N) of the physical muscle's tendon force."""
+    contraction = _get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i)
+    act = _array(d, off[ACT])
+    adr = int(_get(p, L.W.flexor_actadr + pma)) + L.ACT_HYSTERESIS
+    w0, w1, w2 = _get(act, adr), _get(act, adr + 1), _get(act, adr + 2)
+    k = L.W.mk_rest_length
+    rest, ratio, radius, a, b, kk = (_get(p, k), _get(p, k + 1), _get(p, k + 2), _get(p, k + 3), _get(p, k + 4),
+                                     _get(p, k + 5))
+    e1, e2, e3, f0, f1 = _get(p, k + 6), _get(p, k + 7), _get(p, k + 8), _get(p, k + 9), _get(p, k + 10)
+    s0, s1, s2 = _get(p, k + 11), _get(p, k + 12), _get(p, k + 13)
+    g = _mckibben.gain(contraction, w0, w1, w2, rest, ratio, radius, a, b, kk, f1, s0, s1, s2)
+    bias = _mckibben.bias(contraction, w0, w1, w2, rest, ratio, e1, e2, e3, f0, s0, s1, s2)
+    return -g, g * _get(p, L.W.atmosphere_pa) - bias
 
 
 @_jit
@@ -191,128 +229,11 @@ def count_step(p, d, off):
         for k in range(2):
             if _get(user, L.U_PREDICTED_FOR[0] + k) == step:
                 predicted = _get(user, L.U_PREDICTED_PRESSURE[0] + k)
-                pressure = _get(act, int(_get(p, L.W.flexor_actadr + k)) + L.ACT_PRESSURE)
+                pressure = _get(act, int(_get(p, L.W.flexor_actadr + k)) + int(_get(p, L.W.pressure_offset)))
                 if abs(pressure - predicted) > 1e-9 * abs(predicted):
                     _set(user, L.U_STEP_MISSED, 1.0)
     elif step > seen:
         _set(user, L.U_STEP_MISSED, 1.0)
-
-
-# ---- hip trajectory and knee loads, from their records (layout.hip_record / load_records) ----
-@_jit
-def hip_state(p, start, t):
-    """(angle rad, velocity rad/s, acceleration rad/s^2) of the hip record at `start`, as the
-    Python trajectories compute them (hurex_mj.tasks.trajectories, hurex_mj.plant.hip)."""
-    kind = _get(p, start)
-    if kind == L.HIP_CONSTANT:
-        return _get(p, start + 1), 0.0, 0.0
-    if kind == L.HIP_SINE:
-        amplitude, period, offset, phase = _get(p, start + 1), _get(p, start + 2), _get(p, start + 3), _get(p, start + 4)
-        w = 2.0 * math.pi / period
-        s, c = math.sin(w * t + phase), math.cos(w * t + phase)
-        a = amplitude
-        return offset + a * s, a * w * c, -a * w * w * s
-    if kind == L.HIP_FOURIER:
-        period, a0, time_offset, n = _get(p, start + 1), _get(p, start + 2), _get(p, start + 3), int(_get(p, start + 4))
-        w = 2.0 * math.pi / period
-        angle, velocity, acceleration = a0, 0.0, 0.0
-        for k in range(1, n + 1):
-            a, b = _get(p, start + 4 + k), _get(p, start + 4 + n + k)
-            kw = k * w
-            c, s = math.cos(kw * (t + time_offset)), math.sin(kw * (t + time_offset))
-            angle += a * c + b * s
-            velocity += kw * (b * c - a * s)
-            acceleration -= kw * kw * (a * c + b * s)
-        return angle, velocity, acceleration
-    return _sampled_state(p, start, t)
-
-
-@_jit
-def _sampled_state(p, start, t):
-    """Cubic Hermite of hurex_mj.tasks.trajectories.Sampled: [kind, n, times, angles, slopes]."""
-    n = int(_get(p, start + 1))
-    times, angles, slopes = start + 2, start + 2 + n, start + 2 + 2 * n
-    if t <= _get(p, times):
-        return _get(p, angles), 0.0, 0.0
-    if t >= _get(p, times + n - 1):
-        return _get(p, angles + n - 1), 0.0, 0.0
-    j = 0  # numpy.searchsorted(times, t) (side "left"): the first index whose time is >= t
-    lo, hi = 0, n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if _get(p, times + mid) < t:
-            lo = mid + 1
-        else:
-            hi = mid
-    j = lo
-    i = j - 1
-    h = _get(p, times + i + 1) - _get(p, times + i)
-    s = (t - _get(p, times + i)) / h
-    p0, p1 = _get(p, angles + i), _get(p, angles + i + 1)
-    m0, m1 = _get(p, slopes + i) * h, _get(p, slopes + i + 1) * h
-    s2 = s * s  # products, as the Python trajectory computes them (a pow call may be simplified)
-    s3 = s2 * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-    d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
-    a00, a10, a01, a11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
-    angle = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
-    velocity = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
-    acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / (h * h)
-    return angle, velocity, acceleration
-
-
-@_jit
-def _pulse(p, at, t):
-    """TorquePulse.torque from [start, duration, peak, shape] at `at`, N m."""
-    start, duration, peak, shape = _get(p, at), _get(p, at + 1), _get(p, at + 2), _get(p, at + 3)
-    u = (t - start) / duration
-    if u < 0.0 or u > 1.0:
-        return 0.0
-    if shape == 0.0:
-        return peak * math.sin(math.pi * u)
-    if shape == 1.0:
-        return peak
-    if shape == 2.0:
-        return peak * (1.0 - abs(2.0 * u - 1.0))
-    return peak * 0.5 * (1.0 - math.cos(2.0 * math.pi * u))
-
-
-@_jit
-def _spasticity(gain, threshold, knee_velocity):
-    excess = abs(knee_velocity) - threshold
-    if excess <= 0.0:
-        return 0.0
-    return -gain * excess if knee_velocity > 0.0 else gain * excess
-
-
-@_jit
-def load_torque(p, at, t, knee, knee_velocity):
-    """(torque N m, index of the next record) of the load record at `at`."""
-    kind = _get(p, at)
-    if kind == L.LOAD_PULSE:
-        return _pulse(p, at + 1, t), at + 5
-    if kind == L.LOAD_CONSTANT:
-        torque, start, stop = _get(p, at + 1), _get(p, at + 2), _get(p, at + 3)
-        return (torque if start <= t < stop else 0.0), at + 4
-    if kind == L.LOAD_SINE:
-        amplitude, period, start = _get(p, at + 1), _get(p, at + 2), _get(p, at + 3)
-        if t < start:
-            return 0.0, at + 4
-        return amplitude * math.sin(2.0 * math.pi * (t - start) / period), at + 4
-    if kind == L.LOAD_SPASTICITY:
-        return _spasticity(_get(p, at + 1), _get(p, at + 2), knee_velocity), at + 3
-    # patient: [k, rest, c, A_ext, s_ext, theta_flex, A_flex, s_flex, has_spasticity, gain, threshold, n, pulses]
-    k, rest, c = _get(p, at + 1), _get(p, at + 2), _get(p, at + 3)
-    a_ext, s_ext, th_flex, a_flex, s_flex = (_get(p, at + 4), _get(p, at + 5), _get(p, at + 6), _get(p, at + 7),
-                                             _get(p, at + 8))
-    total = (-k * (knee - rest) - c * knee_velocity + a_ext * math.exp(-knee / s_ext)
-             - a_flex * math.exp((knee - th_flex) / s_flex))
-    if _get(p, at + 9) != 0.0:
-        total += _spasticity(_get(p, at + 10), _get(p, at + 11), knee_velocity)
-    n = int(_get(p, at + 12))
-    for j in range(n):
-        total += _pulse(p, at + 13 + 4 * j, t)
-    return total, at + 13 + 4 * n
 
 
 @_jit
@@ -349,10 +270,17 @@ def hip_torque(p, d, off, t, knee_torque):
                + _get(p, L.W.hip_kp) * (angle - _get(qpos, int(_get(p, L.W.hip_qpos)))))
     cable_torque = 0.0
     c0, atmosphere, force_min = _get(p, L.W.contraction_at_zero_angle), _get(p, L.W.atmosphere_pa), _get(p, L.W.force_min)
+    physical = _get(p, L.W.muscle) == L.MUSCLE_PHYSICAL
     for k in range(2):
-        c_pct = (c0 - _get(length, int(_get(p, L.W.flexor_actuator + k)))) * PERCENT_PER_M
-        pressure = _get(act, int(_get(p, L.W.flexor_actadr + k)) + L.ACT_PRESSURE)
-        cable_torque += _get(p, L.W.flexor_coef + k) * actuator_force(c_pct, pressure, atmosphere, force_min)
+        act_id = int(_get(p, L.W.flexor_actuator + k))
+        pressure = _get(act, int(_get(p, L.W.flexor_actadr + k)) + int(_get(p, L.W.pressure_offset)))
+        if physical:
+            gain, bias_force = _physical(p, d, off, act_id, k)
+            force = _kernel.tendon_force(gain, bias_force, pressure, force_min)
+        else:
+            c_pct = (c0 - _get(length, act_id)) * PERCENT_PER_M
+            force = actuator_force(c_pct, pressure, atmosphere, force_min)
+        cable_torque += _get(p, L.W.flexor_coef + k) * force
     k, h = int(_get(p, L.W.knee_dof)), hip_dof
     f_knee = _get(passive, k) - _get(bias, k) + knee_torque + cable_torque
     f_hip = _get(passive, h) - _get(bias, h)

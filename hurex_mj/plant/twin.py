@@ -38,14 +38,16 @@ from typing import Iterator, Sequence
 import mujoco
 import numpy as np
 
-from hurex_mj.core.fields import InputError, check_number
+from hurex_mj.core.fields import FieldError, InputError, check_number
 from hurex_mj.core.units import EQ14_OFFSET_RAD, LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.physics import mckibben
 from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.layout import HEADER_SIZE
+from hurex_mj.plant.layout import HEADER_SIZE, MUSCLES
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native_callbacks import NativeCallbacks, choose_backend, parameter_words
 from hurex_mj.plant.physics import KneePhysics
@@ -56,6 +58,17 @@ from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 DEFAULT_PRESSURE_BAR = 2.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
+
+
+def _muscle(muscle: str | McKibbenParams) -> McKibbenParams | None:
+    """The plant's muscle law: None for eq 10, else the physical law's parameters."""
+    if isinstance(muscle, McKibbenParams):
+        return muscle
+    if muscle not in MUSCLES:
+        raise FieldError("muscle", muscle, " or ".join(MUSCLES) + " or a McKibbenParams",
+                         f"muscle = {muscle!r} is not one of {', '.join(MUSCLES)} (or a hurex_mj.physics.mckibben."
+                         "McKibbenParams)")
+    return None if muscle == "eq10" else McKibbenParams()
 
 
 class KneeTwin:
@@ -69,13 +82,15 @@ class KneeTwin:
     sensor noise generator. ``backend`` is ``"native"`` (the default: numba-compiled
     callbacks) or ``"python"`` (the reference, same results, several times slower); the
     twin falls back to Python with a warning where the native one cannot serve it, and
-    :attr:`backend` says which runs.
+    :attr:`backend` says which runs. ``muscle`` is the plant's PMA law: ``"eq10"`` (the
+    paper's fit, the default, what the controllers assume) or ``"physical"`` (a McKibben
+    law with Maxwell-slip hysteresis, :mod:`hurex_mj.physics.mckibben`; or its parameters).
     """
 
     def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,
                  valves: ValveBank | None = None, sensors: SensorSpec | None = None,
                  knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, backend: str = "native",
-                 **overrides: float) -> None:
+                 muscle: str | McKibbenParams = "eq10", **overrides: float) -> None:
         check_names(overrides)
         if params is not None and not isinstance(params, TwinParams):
             raise InputError(f"params = {params!r} must be a hurex_mj.TwinParams (or None for the nominal device)")
@@ -83,9 +98,12 @@ class KneeTwin:
         self.valves = valves or ProportionalValves(self.params.valve_area_max)
         hip = hip or Constant(0.0)
         knee_loads = tuple(knee_loads)
+        self.muscle = _muscle(muscle)
         self.backend = choose_backend(backend, self.valves)
-        words = parameter_words(self.params, self.valves, hip, knee_loads) if self.backend == "native" else None
-        self.mjcf_model = build_mjcf(self.params, parameter_words=len(words) if words else HEADER_SIZE)
+        words = (parameter_words(self.params, self.valves, hip, knee_loads, muscle=self.muscle)
+                 if self.backend == "native" else None)
+        self.mjcf_model = build_mjcf(self.params, parameter_words=len(words) if words else HEADER_SIZE,
+                                     hysteresis_states=0 if self.muscle is None else mckibben.ELEMENTS)
         with no_callbacks():  # compiling fails while a Python callback is installed (MuJoCo #1014)
             self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
         self.model: mujoco.MjModel = self.physics.model.ptr
@@ -94,7 +112,8 @@ class KneeTwin:
         self.sensor_spec = sensors or SensorSpec.ideal()
         self._seed = seed
         callbacks = NativeCallbacks if self.backend == "native" else PneumaticCallbacks
-        self._callbacks = callbacks(self.model, self.data, self.params, self.indices, self.valves, hip, knee_loads)
+        self._callbacks = callbacks(self.model, self.data, self.params, self.indices, self.valves, hip, knee_loads,
+                                    self.muscle)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
         #: Steps at the end of each step() whose truth the delayed channels can read (0: none delayed).
         self._recorded_steps = (int(self._sensors.max_delay / self.params.timestep + 1e-9) + 1
@@ -292,8 +311,19 @@ class KneeTwin:
         act, atmosphere = d.act, self.params.atmosphere_pa
         p0 = (float(act[idx.pma_pressure[0]]) - atmosphere) / PA_PER_BAR
         p1 = (float(act[idx.pma_pressure[1]]) - atmosphere) / PA_PER_BAR
-        return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]),
-                float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1)), p0, p1)
+        if self.muscle is None:
+            f0, f1 = float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1))
+        else:
+            f0, f1 = (self.muscle.force(c, p * PA_PER_BAR, tuple(float(act[j]) for j in states))
+                      for c, p, states in ((c0, p0, idx.pma_hysteresis[0]), (c1, p1, idx.pma_hysteresis[1])))
+        return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]), f0, f1, p0, p1)
+
+    @property
+    def hysteresis_states(self) -> np.ndarray:
+        """The physical muscle's Maxwell-slip states per PMA, shape (2, 3) in [-1, 1]
+        (:mod:`hurex_mj.physics.mckibben`); shape (2, 0) with eq 10."""
+        act, states = self.data.act, self.indices.pma_hysteresis
+        return np.array([[act[j] for j in states[0]], [act[j] for j in states[1]]]).reshape(2, len(states[0]))
 
     @property
     def duties(self) -> np.ndarray:

@@ -47,7 +47,8 @@ def build(scenario: Scenario, controller_name: str, *, duration: float | None = 
     controller = make_controller(scenario, controller_name)
     valves = ProportionalValves(scenario.plant.valve_area_max, scenario.valve_area_scale, scenario.valve_leak_area)
     twin = KneeTwin(scenario.plant, hip=getattr(reference, "hip", None), valves=valves, sensors=scenario.sensors,
-                    knee_loads=scenario.disturbances, seed=scenario.run.seed, backend=backend or scenario.run.backend)
+                    knee_loads=scenario.disturbances, seed=scenario.run.seed, backend=backend or scenario.run.backend,
+                    muscle=scenario.muscle)
     return Setup(scenario, controller_name, twin, controller, reference,
                  run_duration(scenario, reference, duration), initial_mean_force(scenario, controller_name))
 

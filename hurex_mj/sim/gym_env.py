@@ -229,7 +229,8 @@ def reset_on_reference_seeded(twin, reference, mean_force: float, seed: int):
     the same pressures (those that hold the reference's initial angle at `mean_force` N,
     clipped to [0, supply]); returns the first measurement."""
     start = reference.sample(0.0)
-    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force)
+    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
+                                      twin.muscle)
     return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)),
                       seed=seed)
 

@@ -32,7 +32,8 @@ def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float =
     it statically at mean cable tension `mean_force` N (clipped to [0, supply]); returns
     the first measurement."""
     start = reference.sample(0.0)
-    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force)
+    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
+                                      twin.muscle)
     return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)))
 
 

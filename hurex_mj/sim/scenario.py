@@ -26,6 +26,7 @@ from hurex_mj.controllers import make_controller as make_named_controller
 from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.core.units import LONGEST_RUN_S
+from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, cable_torque_limits, holding_pressures_bar
 from hurex_mj.plant.patient import PatientKnee
@@ -78,6 +79,8 @@ class Scenario:
     tags: tuple[str, ...] = ()
     deprecations: tuple[str, ...] = ()
     order: int = schema.DEFAULT_ORDER
+    #: The plant's PMA law (``[plant] muscle``): "eq10" or "physical".
+    muscle: str = "eq10"
 
     def options_for(self, controller: str) -> dict[str, Any]:
         """Controller options: the [controller] table's common keys, then [controller.<name>]."""
@@ -161,7 +164,9 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
     notes: list[str] = []
     try:
         nominal = tables.params_table("nominal", tables.table(data, "nominal"), TwinParams(), notes)
-        plant = tables.params_table("plant", tables.table(data, "plant"), nominal, notes)
+        plant_table = dict(tables.table(data, "plant"))
+        muscle = schema.MUSCLE_KEY.read("plant", plant_table.pop("muscle", "eq10"))
+        plant = tables.params_table("plant", plant_table, nominal, notes)
         kind, options = tables.reference_table(tables.table(data, "reference", required=True), notes)
         sensors, sensor_settings = tables.sensors_table(tables.table(data, "sensors"))
         valves = tables.read_keys("valves", tables.table(data, "valves"), schema.VALVE_KEYS)
@@ -177,7 +182,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
             valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area", (0.0, 0.0)),
             disturbances=tables.patient_table(data) + tables.disturbance_tables(data.get("disturbance", [])), run=run,
             controller_options=tables.controller_table(tables.table(data, "controller")),
-            source=source, text=text, deprecations=tuple(notes))
+            source=source, text=text, deprecations=tuple(notes), muscle=muscle)
     except FieldError as exc:
         raise _error(exc) from None
 
@@ -278,7 +283,8 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
     the twin would start with the cables slack, a dead device."""
     plant = scenario.plant
     try:
-        needed = float(max(holding_pressures_bar(plant, knee, hip, mean_force)))
+        needed = float(max(holding_pressures_bar(plant, knee, hip, mean_force,
+                                                 McKibbenParams() if scenario.muscle == "physical" else None)))
     except InputError as exc:
         raise ScenarioError(f"run.initial_mean_force_n: {exc}", key="run.initial_mean_force_n") from None
     if needed > plant.supply_pressure_bar:

@@ -23,7 +23,7 @@ from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declare
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import MEAN_FORCE
 from hurex_mj.plant import disturbances
-from hurex_mj.plant.layout import BACKENDS
+from hurex_mj.plant.layout import BACKENDS, MUSCLES
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES, reference_defaults, reference_options
@@ -171,6 +171,13 @@ class RunSettings:
     backend: str = "native"
 
 
+#: [plant] muscle: the PMA law of the twin.
+MUSCLE_KEY = Key("muscle", "muscle", Choice(MUSCLES), "eq10",
+                 "the plant's PMA law: `eq10` (the paper's fit, the one the controllers invert) or `physical` (a "
+                 "McKibben law with Maxwell-slip hysteresis calibrated to eq 10 and the Festo datasheet, "
+                 "`hurex_mj.physics.mckibben`: the model mismatch a real muscle gives the controllers)")
+
+
 def run_keys() -> dict[str, Key]:
     names = tuple(CONTROLLERS)
     return {k.toml: k for k in (
@@ -242,8 +249,9 @@ def schema_markdown() -> str:
                  "its unit-suffixed key, or as a factor of the nominal value, `<field>_scale` "
                  f"({SCALE.range_text()}), e.g. `knee_friction_scale = 1.5`; not both for one field. `[nominal]` "
                  "changes the model the controllers are built with; `[plant]` is applied on top and changes only "
-                 "the twin (modelling error). The bare 0.1 names (`knee_friction = 15.0`) are accepted until 0.3.",
-                 spec_table(_key_rows(param_keys()))]
+                 "the twin (modelling error). The bare 0.1 names (`knee_friction = 15.0`) are accepted until 0.3. "
+                 "`[plant]` also takes `muscle`, the plant's PMA law (the controllers always assume eq 10):",
+                 spec_table(_key_rows({MUSCLE_KEY.toml: MUSCLE_KEY})), spec_table(_key_rows(param_keys()))]
     sections += ["### `[sensors]`", spec_table(_key_rows(SENSOR_KEYS))]
     sections += ["### `[valves]`", spec_table(_key_rows(VALVE_KEYS))]
     sections += ["### `[patient]`", "A human knee inside the device, unknown to the controllers "

@@ -88,7 +88,7 @@ def test_moving_hip_bit_identical(hip):
     assert np.max(np.abs(traces[0][:, 0] - wanted)) < 5e-3  # the computed-torque drive tracks it
 
 
-@pytest.mark.parametrize("name", ["nominal_sine", "gait_spastic", "torque_disturbance"])
+@pytest.mark.parametrize("name", ["nominal_sine", "gait_spastic", "torque_disturbance", "muscle_physical"])
 def test_closed_loop_runs_bit_identical(name):
     """The paper's nominal closed loop and two with patient / disturbance loads and realistic sensors."""
     scenario = load_scenario(name)

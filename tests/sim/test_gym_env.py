@@ -6,6 +6,7 @@ import dataclasses
 import math
 import subprocess
 import sys
+import tempfile
 
 import gymnasium
 import numpy as np
@@ -242,7 +243,8 @@ def test_vector_options_are_checked():
 
 
 def _python(code: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    """Run `code` in a fresh interpreter, outside the checkout (whose hurex_mj/ would shadow the installed package)."""
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tempfile.gettempdir())
 
 
 def test_importing_the_package_does_not_import_gymnasium():
