@@ -19,7 +19,8 @@ top, so the feedback only corrects):
    F_0,1 = F_n +- tau / (2 r), F-dot = +- tau-dot / (2 r), a cable at ``min_force`` when
    the torque would slacken it.
 3. Contraction from eq 14 (x_i + r (theta + pi/4), x_i + r (pi/4 - theta)) and its rate.
-4. Pressure from eq 10, P(c, F), and its rate by differentiating eq 10:
+4. Pressure from eq 10 (or a surface fitted in its layout, ``eq10_coefficients``), P(c, F),
+   and its rate by differentiating it:
    P-dot = (d offset/dc + F d slope/dc) c-dot + slope(c) F-dot (bar/s -> Pa/s, absolute).
 5. Volume and its rate from eq 9 and eq 14: V(x), V-dot = dV/dx x-dot.
 6. Mass flow from eq 13: m-dot = P-dot V / (gamma R T) + P V-dot / (R T).
@@ -48,7 +49,7 @@ from dataclasses import dataclass
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.gains import FeedbackGains
 from hurex_mj.controllers.impedance_pid import ImpedancePID, split_torque_rate
-from hurex_mj.core.fields import Field, FieldError, Flag, check_declared, declare, declared
+from hurex_mj.core.fields import Field, FieldError, Flag, Vector, check_declared, declare, declared
 from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
@@ -62,6 +63,10 @@ class FeedforwardSettings:
                                  "include the hip coupling of the two-link leg that eq 1 leaves out")
     lead: float | None = declare(None, Field("s", 0.0, 0.1, "ten sample times at most"),
                                  "evaluate the model this far ahead (default: half a sample time)")
+    eq10_coefficients: tuple[float, ...] | None = declare(
+        None, Vector(kernel.EQ10_NAMES, Field("eq 10's units (bar, %, N)", -1.0e3, 1.0e3,
+                                              "a surface fitted in eq 10's layout, e.g. by `hurex-mj identify pma`")),
+        "the force-contraction-pressure surface the model inverts (default: the paper's eq 10)")
 
     def __post_init__(self) -> None:
         check_declared(self)
@@ -99,6 +104,11 @@ class FeedforwardPID(ImpedancePID):
         self._hip_inertia = self._inertia if self.hip_coupling else 0.0
         self._xi = float(p.initial_contraction)
         self._air = p.pneumatics()
+        coefficients = self.settings.eq10_coefficients
+        #: (offset terms p00 p10 p20 p30, slope terms p01 p11 p21) of the surface, None: eq 10 itself.
+        self._surface = None if coefficients is None else (
+            (coefficients[0], coefficients[1], coefficients[3], coefficients[5]),
+            (coefficients[2], coefficients[4], coefficients[6]))
 
     def reset(self) -> None:
         super().reset()
@@ -136,10 +146,16 @@ class FeedforwardPID(ImpedancePID):
         air = self._air
         pct = contraction_m * PERCENT_PER_M
         pct_rate = contraction_rate * PERCENT_PER_M
-        slope = kernel.eq10_slope_bar_per_n(pct)
-        pressure = (kernel.eq10_offset_bar(pct) + slope * force) * PA_PER_BAR + air.atmosphere_pa
-        pressure_rate = ((kernel.eq10_offset_rate(pct) + kernel.eq10_slope_rate(pct) * force) * pct_rate
-                         + slope * force_rate) * PA_PER_BAR
+        if self._surface is None:
+            slope, offset = kernel.eq10_slope_bar_per_n(pct), kernel.eq10_offset_bar(pct)
+            offset_rate, slope_rate = kernel.eq10_offset_rate(pct), kernel.eq10_slope_rate(pct)
+        else:
+            (p00, p10, p20, p30), (p01, p11, p21) = self._surface
+            slope, offset = kernel.poly31_slope(pct, p01, p11, p21), kernel.poly31_offset(pct, p00, p10, p20, p30)
+            offset_rate = kernel.poly31_offset_rate(pct, p10, p20, p30)
+            slope_rate = kernel.poly31_slope_rate(pct, p11, p21)
+        pressure = (offset + slope * force) * PA_PER_BAR + air.atmosphere_pa
+        pressure_rate = ((offset_rate + slope_rate * force) * pct_rate + slope * force_rate) * PA_PER_BAR
         volume = kernel.volume_m3(contraction_m)
         volume_rate = kernel.volume_slope_m2(contraction_m) * contraction_rate
         flow = kernel.mass_flow_for_pressure_rate(pressure, pressure_rate, volume, volume_rate,

@@ -195,6 +195,7 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         sections.append("## The paper set\n\nNot run (`--set extended`): no targets were checked.")
     if extended:
         sections += _extended_sections(out_dir, extended, controllers, result.records)
+        sections += _mismatch_section(scenarios, controllers, result.records)
     sections += [
         _failures(result.failures),
         "## Scenarios", _plant_changes(scenarios),
@@ -296,6 +297,33 @@ def _extended_sections(out_dir: Path, scenarios: Sequence[Any], controllers: Seq
         figure,
         "### Air, valves, compute (extended set)", side_by_side(records, names, controllers, EXTENDED_EFFORT_COLUMNS),
     ]
+
+
+def _mismatch_section(scenarios: Sequence[Any], controllers: Sequence[str],
+                      records: Sequence[dict[str, Any]]) -> list[str]:
+    """Each physical-muscle run beside the run of the same case on the eq 10 plant (the one
+    the controllers' model equals), when both were run."""
+    ran = {r["scenario"] for r in records}
+    physical = [s for s in scenarios if getattr(s, "muscle", "eq10") == "physical" and s.name in ran]
+    if not physical:
+        return []
+    known = {s.name: s for s in scenarios}
+    rows: list[str] = []
+    for s in physical:
+        twin = next((o for o in known.values() if getattr(o, "muscle", "eq10") == "eq10" and o.name in ran
+                     and o.reference_kind == s.reference_kind and o.reference_options == s.reference_options
+                     and o.plant_changes == s.plant_changes and o.sensors == s.sensors), None)
+        rows += [n for n in ((twin.name,) if twin is not None else ()) + (s.name,) if n not in rows]
+    columns = (("rmse_deg", "RMSE (deg)", 4), ("max_abs_error_deg", "max error (deg)", 4),
+               ("air_used_g", "air (g)", 3))
+    return ["## Model mismatch: the physical muscle",
+            "The plant's PMAs follow the physical McKibben law with Maxwell-slip hysteresis "
+            "(`[plant] muscle = \"physical\"`, `hurex_mj.physics.mckibben`, calibrated to eq 10 and the Festo "
+            "datasheet) while the controllers invert eq 10, as on the real device; `muscle_physical_identified` "
+            "gives the feed-forward the surface `hurex-mj identify pma` fitted on that muscle's bench instead. Each "
+            "physical-muscle run follows the same case on the eq 10 plant.",
+            side_by_side(records, rows, controllers, columns)]
+
 
 
 def write_report(out_dir: Path | str, scenarios: Sequence[Any], controllers: Sequence[str], result: Any, *,

@@ -11,6 +11,7 @@ from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_folder, write_text
 from hurex_mj.identification import bench, device, polyfit, report
 from hurex_mj.identification.calibrate import calibrate
+from hurex_mj.physics.pneumatic_kernel import EQ10_NAMES
 
 #: Every option, declared once with unit and range (checked by argparse through field_type).
 SEED = Field("", 0, 2 ** 32 - 1, "numpy.random.Generator seed", integer=True)
@@ -50,9 +51,11 @@ def _pma(args: argparse.Namespace) -> tuple[str, str]:
         f"largest |difference| {np.max(np.abs(table - report.PAPER_TABLE1)):.4f}; smallest order with "
         f"R^2 >= 0.997: {'none' if chosen is None else f'({chosen[0]}, {chosen[1]})'} (paper: (3, 1))",
         "## Eq 10 layout (poly31)", report.coefficients_markdown(surface)])
-    fragment = report.toml_fragment({}, "identified surface (poly31), bar = f(contraction %, F N):\n" + "\n".join(
-        f"{k} = {v:.6g}" for k, v in surface.as_dict().items()) + "\nthe controllers' model takes no eq 10 "
-        "coefficients yet (see the identification README notes); [nominal] left unchanged")
+    fitted = surface.as_dict()
+    fragment = (f"# The surface identified on the {args.muscle} muscle's bench (poly31, bar = f(contraction %, F N)),\n"
+                "# for the feed-forward's model: paste into a scenario to run FF+PID on what was identified.\n"
+                "[controller.ff_pid]\neq10_coefficients = ["
+                + ", ".join(f"{fitted[name]:.9g}" for name in EQ10_NAMES) + "]\n")
     if args.out is not None:
         report.plot_surface(args.out / "surface.png", data, surface)
         report.plot_loops(args.out / "hysteresis.png", data)

@@ -194,6 +194,32 @@ class Pair:
 
 
 @dataclass(frozen=True)
+class Vector:
+    """A fixed list of numbers, one per name of `names`, each checked by `item`."""
+
+    names: tuple[str, ...]
+    item: Field
+
+    @property
+    def unit(self) -> str:
+        return self.item.unit
+
+    @property
+    def source(self) -> str:
+        return self.item.source
+
+    def check(self, name: str, value: Any) -> tuple[float, ...]:
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != len(self.names):
+            raise FieldError(name, value, self.describe(), f"{name} = {value!r} must be {len(self.names)} numbers "
+                                                           f"[{', '.join(self.names)}], each in "
+                                                           f"{self.item.range_text()}")
+        return tuple(self.item.check(f"{name}[{k}] ({n})", v) for k, (n, v) in enumerate(zip(self.names, value)))
+
+    def describe(self) -> str:
+        return f"{len(self.names)} values [{', '.join(self.names)}], each in {self.item.range_text(with_unit=False)}"
+
+
+@dataclass(frozen=True)
 class Names:
     """A non-empty list of distinct strings, each one of `choices`."""
 
@@ -211,7 +237,7 @@ class Names:
         return "a list from " + ", ".join(f"`{c}`" for c in self.choices)
 
 
-Spec = Union[Field, Choice, Text, Flag, Pair, Names]
+Spec = Union[Field, Choice, Text, Flag, Pair, Vector, Names]
 
 
 def check(name: str, value: Any, spec: Spec) -> Any:
@@ -308,5 +334,5 @@ def spec_table(rows: Iterable[tuple[str, Spec, Any, str]], name_header: str = "k
     return "\n".join(lines)
 
 
-__all__ = ["InputError", "MissingInput", "Field", "Choice", "Text", "Flag", "Pair", "Names", "Spec", "FieldError", "check", "check_number",
+__all__ = ["InputError", "MissingInput", "Field", "Choice", "Text", "Flag", "Pair", "Vector", "Names", "Spec", "FieldError", "check", "check_number",
            "range_text", "declare", "declared", "check_declared", "require", "defaults", "spec_table", "unknown_names"]

@@ -38,27 +38,51 @@ A2 = 0.0059
 A3 = 0.000377
 
 
+#: Eq 10's coefficients in the order p00, p10, p01, p20, p11, p30, p21 (of a surface fitted
+#: in the same layout, e.g. by ``hurex-mj identify pma``).
+EQ10_NAMES = ("p00", "p10", "p01", "p20", "p11", "p30", "p21")
+EQ10 = (P00, P10, P01, P20, P11, P30, P21)
+
+
 def eq10_offset_bar(contraction_pct):
     """Pressure at zero force, bar gauge: the force-free terms of eq 10."""
-    c = contraction_pct
-    return P00 + c * (P10 + c * (P20 + c * P30))
+    return poly31_offset(contraction_pct, P00, P10, P20, P30)
 
 
 def eq10_slope_bar_per_n(contraction_pct):
     """dP/dF of eq 10 at fixed contraction, bar/N (> 0 for every real contraction)."""
-    c = contraction_pct
-    return P01 + c * (P11 + c * P21)
+    return poly31_slope(contraction_pct, P01, P11, P21)
 
 
 def eq10_offset_rate(contraction_pct):
     """d(offset)/dc of eq 10, bar per percent."""
-    c = contraction_pct
-    return P10 + c * (2.0 * P20 + c * 3.0 * P30)
+    return poly31_offset_rate(contraction_pct, P10, P20, P30)
 
 
 def eq10_slope_rate(contraction_pct):
     """d(slope)/dc of eq 10, bar/(N percent)."""
-    return P11 + 2.0 * P21 * contraction_pct
+    return poly31_slope_rate(contraction_pct, P11, P21)
+
+
+# The same four terms for any coefficients of eq 10's layout (poly31 in MATLAB's naming).
+def poly31_offset(c, p00, p10, p20, p30):
+    """p00 + p10 c + p20 c^2 + p30 c^3, bar."""
+    return p00 + c * (p10 + c * (p20 + c * p30))
+
+
+def poly31_slope(c, p01, p11, p21):
+    """p01 + p11 c + p21 c^2, bar/N."""
+    return p01 + c * (p11 + c * p21)
+
+
+def poly31_offset_rate(c, p10, p20, p30):
+    """d(offset)/dc, bar per percent."""
+    return p10 + c * (2.0 * p20 + c * 3.0 * p30)
+
+
+def poly31_slope_rate(c, p11, p21):
+    """d(slope)/dc, bar/(N percent)."""
+    return p11 + 2.0 * p21 * c
 
 
 def pressure_bar(contraction_pct, force_n):

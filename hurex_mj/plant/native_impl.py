@@ -31,7 +31,8 @@ _jit = numba.njit(cache=True, nogil=True)
 
 #: The kernel functions the callbacks call: registered with numba (``register_jitable``),
 #: so compiled code that calls these plain Python functions compiles their own source.
-KERNEL_FUNCTIONS = ("flow_function", "mass_flow", "eq10_offset_bar", "eq10_slope_bar_per_n", "volume_m3",
+KERNEL_FUNCTIONS = ("flow_function", "mass_flow", "eq10_offset_bar", "eq10_slope_bar_per_n", "poly31_offset",
+                    "poly31_slope", "volume_m3",
                     "volume_slope_m2", "pressure_rate", "actuator_gain", "actuator_bias", "actuator_force")
 #: The same for the physical muscle law (hurex_mj.physics.mckibben).
 MUSCLE_FUNCTIONS = ("contraction_ratio", "tondu_gain", "elastic_force", "slip_state", "maxwell_slip_rate",

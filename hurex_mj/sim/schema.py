@@ -271,7 +271,7 @@ def schema_markdown() -> str:
     sections += ["### `[controller]`", "Plain keys are options of every controller; a sub-table "
                  "`[controller.pid]` or `[controller.ff_pid]` holds options of one (they win over the plain keys). "
                  "The keys are the controllers' option names (`hurex_mj.controllers.controller_options`), "
-                 "passed through unchanged; `hip_coupling` and `lead` are `ff_pid` only.", spec_table(rows, "option")]
+                 "passed through unchanged; `hip_coupling`, `lead` and `eq10_coefficients` are `ff_pid` only.", spec_table(rows, "option")]
     return "\n\n".join(sections) + "\n"
 
 
