@@ -35,11 +35,17 @@ from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.hip import Trajectory
 from hurex_mj.plant.layout import (
+    U_CABLE_BROKEN,
+    U_CABLE_SLACK,
     U_CURRENT_STEP,
+    U_EXHAUST_STUCK,
+    U_EXTRA_LEAK,
+    U_INLET_STUCK,
     U_PREDICTED_FOR,
     U_PREDICTED_PRESSURE,
     U_STEP_MISSED,
     U_STEPS_SEEN,
+    U_SUPPLY_DROP,
     U_TIME_ORIGIN,
 )
 from hurex_mj.plant.model import (
@@ -113,6 +119,9 @@ class PneumaticCallbacks:
         self._dt = float(params.timestep)
         self._coefs = (-params.pulley_radius, params.pulley_radius)  # tendon coefficients on the knee, m
         self._force_min = float(model.actuator_forcerange[indices.pma_actuators[0], 0])
+        # Full-open valve area and the always-open leak per PMA, m^2 (for stuck-valve faults).
+        self._full_area = tuple(float(valves.areas(k, 1.0)[0]) for k in (0, 1))
+        self._leak_area = tuple(float(valves.areas(k, 0.0)[1]) for k in (0, 1))
         self._depth = 0
 
     # ---- install / restore ----
@@ -186,10 +195,19 @@ class PneumaticCallbacks:
         adr = self._idx.pma_act_adr[pma]
         air = self._air
         pressure = d.act[adr + ACT_PRESSURE]
-        contraction = air.contraction_at_zero_angle - d.actuator_length[i]
+        user = d.userdata
+        contraction = air.contraction_at_zero_angle - d.actuator_length[i] + user[U_CABLE_SLACK[pma]]
         inlet_area, exhaust_area = self.valves.areas(pma, d.ctrl[i])
+        stuck = user[U_INLET_STUCK[pma]]
+        if stuck != 0.0:  # the inlet spool holds its stuck opening whatever the duty
+            inlet_area = (stuck - 1.0) * self._full_area[pma]
+        stuck = user[U_EXHAUST_STUCK[pma]]
+        if stuck != 0.0:
+            exhaust_area = self._leak_area[pma] + (stuck - 1.0) * self._full_area[pma]
+        exhaust_area = exhaust_area + user[U_EXTRA_LEAK[pma]]
+        supply = air.supply_pa - user[U_SUPPLY_DROP]
         cf, cr, g, ch, un = air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked
-        inflow = kernel.mass_flow(inlet_area, air.supply_pa, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
+        inflow = kernel.mass_flow(inlet_area, supply, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
         outflow = kernel.mass_flow(exhaust_area, pressure, air.atmosphere_pa, cf, cr, g, ch, un) if exhaust_area > 0.0 else 0.0
         volume = kernel.volume_m3(contraction)
         volume_rate = -kernel.volume_slope_m2(contraction) * d.actuator_velocity[i]
@@ -199,7 +217,6 @@ class PneumaticCallbacks:
         act_dot[adr + ACT_AIR_IN] = inflow
         act_dot[adr + ACT_AIR_OUT] = outflow
         act_dot[adr + ACT_PRESSURE] = rate
-        user = d.userdata
         user[U_PREDICTED_PRESSURE[pma]] = pressure + rate * self._dt  # MuJoCo's explicit Euler step of act
         user[U_PREDICTED_FOR[pma]] = user[U_CURRENT_STEP] + 1.0
         return 0.0
@@ -209,14 +226,21 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("gain", 1.0, m, d, i)
-        return kernel.actuator_gain((self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M)
+        user = d.userdata
+        if user[U_CABLE_BROKEN[pma]] != 0.0:
+            return 0.0
+        return kernel.actuator_gain((self._air.contraction_at_zero_angle - d.actuator_length[i]
+                                     + user[U_CABLE_SLACK[pma]]) * PERCENT_PER_M)
 
     def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
         """Tendon force at P = 0 abs, N; with the gain, force = -(P_gauge_bar - offset)/slope."""
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("bias", 0.0, m, d, i)
-        c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i]) * PERCENT_PER_M
+        user = d.userdata
+        if user[U_CABLE_BROKEN[pma]] != 0.0:
+            return 0.0
+        c_pct = (self._air.contraction_at_zero_angle - d.actuator_length[i] + user[U_CABLE_SLACK[pma]]) * PERCENT_PER_M
         return kernel.actuator_bias(c_pct, self._air.atmosphere_pa)
 
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -291,8 +315,11 @@ class PneumaticCallbacks:
         hip_cmd = (acceleration + self._kv * (velocity - d.qvel[idx.hip_dof])
                    + self._kp * (angle - d.qpos[idx.hip_qpos]))
         cable_torque = 0.0
+        user = d.userdata
         for k, act_id in enumerate(idx.pma_actuators):
-            c_pct = (air.contraction_at_zero_angle - d.actuator_length[act_id]) * PERCENT_PER_M
+            if user[U_CABLE_BROKEN[k]] != 0.0:
+                continue
+            c_pct = (air.contraction_at_zero_angle - d.actuator_length[act_id] + user[U_CABLE_SLACK[k]]) * PERCENT_PER_M
             force = kernel.actuator_force(c_pct, d.act[idx.pma_pressure[k]], air.atmosphere_pa, self._force_min)
             cable_torque += self._coefs[k] * force
         k, h = idx.knee_dof, idx.hip_dof

@@ -25,7 +25,7 @@ from typing import Any, Sequence
 #: at the start of its first custom numeric (tells the callbacks "this model is a twin").
 MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
-LAYOUT_VERSION = 1.0
+LAYOUT_VERSION = 2.0
 NUMERIC_NAME = "hurex_mj"
 #: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
 BACKENDS = ("native", "python")
@@ -67,7 +67,16 @@ PULSE_SHAPE_CODES = {"half_sine": 0.0, "rectangle": 1.0, "triangle": 2.0, "raise
 U_TIME_ORIGIN, U_STEPS_SEEN, U_STEP_MISSED, U_CURRENT_STEP = 0, 1, 2, 3
 U_PREDICTED_PRESSURE = (4, 5)  # Pa abs, per PMA: what act_dyn's Euler step must give
 U_PREDICTED_FOR = (6, 7)  # the step index whose start state that prediction is for (-1: none)
-USERDATA_SIZE = 8
+# ---- plant faults (hurex_mj.plant.faults), written between controller ticks; 0 = no fault ----
+U_SUPPLY_DROP = 8  # Pa subtracted from the supply pressure
+U_INLET_STUCK = (9, 10)  # per PMA: 0 = as commanded, else 1 + the stuck fraction of the full-open inlet area
+U_EXHAUST_STUCK = (11, 12)  # the same for the exhaust valve (the valve bank's leak stays)
+U_EXTRA_LEAK = (13, 14)  # m^2 of extra always-open exhaust area (a hole in the PMA)
+U_CABLE_SLACK = (15, 16)  # m of extra cable length: the PMA sits that much more contracted
+U_CABLE_BROKEN = (17, 18)  # 1 = the cable carries no force
+#: The fault words in the order :meth:`hurex_mj.plant.twin.KneeTwin.set_fault_words` takes them.
+FAULT_WORDS = (U_SUPPLY_DROP, *U_INLET_STUCK, *U_EXHAUST_STUCK, *U_EXTRA_LEAK, *U_CABLE_SLACK, *U_CABLE_BROKEN)
+USERDATA_SIZE = 19
 
 
 def describes(obj: Any, method: str) -> bool:

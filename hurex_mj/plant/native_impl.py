@@ -110,8 +110,15 @@ def _pma_of(p, i):
 
 
 @_jit
-def _contraction_pct(p, d, off, i):
-    return (_get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i)) * PERCENT_PER_M
+def _contraction_pct(p, d, off, i, pma):
+    slack = _get(_array(d, off[USERDATA]), L.U_CABLE_SLACK[0] + pma)
+    return (_get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i) + slack) * PERCENT_PER_M
+
+
+@_jit
+def _broken(d, off, pma):
+    """Whether PMA `pma`'s cable is broken (a fault word, layout.U_CABLE_BROKEN)."""
+    return _get(_array(d, off[USERDATA]), L.U_CABLE_BROKEN[0] + pma) != 0.0
 
 
 @_jit
@@ -140,11 +147,20 @@ def act_dyn(m, d, i, off):
     adr = int(_get(p, L.W.flexor_actadr + pma))
     act, act_dot, user = _array(d, off[ACT]), _array(d, off[ACT_DOT]), _array(d, off[USERDATA])
     pressure = _get(act, adr + L.ACT_PRESSURE)
-    contraction = _get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i)
+    contraction = (_get(p, L.W.contraction_at_zero_angle) - _get(_array(d, off[LENGTH]), i)
+                   + _get(user, L.U_CABLE_SLACK[0] + pma))
     inlet_area, exhaust_area = _valve_areas(p, pma, _get(_array(d, off[CTRL]), i))
+    stuck = _get(user, L.U_INLET_STUCK[0] + pma)
+    if stuck != 0.0:  # the inlet spool holds its stuck opening whatever the duty
+        inlet_area = (stuck - 1.0) * _get(p, L.W.flexor_area + pma)
+    stuck = _get(user, L.U_EXHAUST_STUCK[0] + pma)
+    if stuck != 0.0:
+        exhaust_area = _get(p, L.W.flexor_leak + pma) + (stuck - 1.0) * _get(p, L.W.flexor_area + pma)
+    exhaust_area = exhaust_area + _get(user, L.U_EXTRA_LEAK[0] + pma)
+    supply = _get(p, L.W.supply_pa) - _get(user, L.U_SUPPLY_DROP)
     cf, cr, g = _get(p, L.W.discharge), _get(p, L.W.critical_ratio), _get(p, L.W.gamma)
     ch, un = _get(p, L.W.choked), _get(p, L.W.unchoked)
-    inflow = mass_flow(inlet_area, _get(p, L.W.supply_pa), pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
+    inflow = mass_flow(inlet_area, supply, pressure, cf, cr, g, ch, un) if inlet_area > 0.0 else 0.0
     outflow = (mass_flow(exhaust_area, pressure, _get(p, L.W.atmosphere_pa), cf, cr, g, ch, un)
                if exhaust_area > 0.0 else 0.0)
     volume = volume_m3(contraction)
@@ -163,18 +179,26 @@ def act_dyn(m, d, i, off):
 def act_gain(m, d, i, off):
     """d(tendon force)/d(P abs), N/Pa (eq 10 inverted); 1 (MuJoCo's default) for other models."""
     p = parameters(m, off)
-    if p == 0 or _pma_of(p, i) < 0:
+    if p == 0:
         return 1.0
-    return actuator_gain(_contraction_pct(p, d, off, i))
+    pma = _pma_of(p, i)
+    if pma < 0:
+        return 1.0
+    if _broken(d, off, pma):
+        return 0.0
+    return actuator_gain(_contraction_pct(p, d, off, i, pma))
 
 
 @_jit
 def act_bias(m, d, i, off):
     """Tendon force at P = 0 abs, N; 0 (MuJoCo's default) for other models."""
     p = parameters(m, off)
-    if p == 0 or _pma_of(p, i) < 0:
+    if p == 0:
         return 0.0
-    return actuator_bias(_contraction_pct(p, d, off, i), _get(p, L.W.atmosphere_pa))
+    pma = _pma_of(p, i)
+    if pma < 0 or _broken(d, off, pma):
+        return 0.0
+    return actuator_bias(_contraction_pct(p, d, off, i, pma), _get(p, L.W.atmosphere_pa))
 
 
 @_jit
@@ -348,8 +372,11 @@ def hip_torque(p, d, off, t, knee_torque):
                + _get(p, L.W.hip_kp) * (angle - _get(qpos, int(_get(p, L.W.hip_qpos)))))
     cable_torque = 0.0
     c0, atmosphere, force_min = _get(p, L.W.contraction_at_zero_angle), _get(p, L.W.atmosphere_pa), _get(p, L.W.force_min)
+    user = _array(d, off[USERDATA])
     for k in range(2):
-        c_pct = (c0 - _get(length, int(_get(p, L.W.flexor_actuator + k)))) * PERCENT_PER_M
+        if _get(user, L.U_CABLE_BROKEN[0] + k) != 0.0:
+            continue
+        c_pct = (c0 - _get(length, int(_get(p, L.W.flexor_actuator + k))) + _get(user, L.U_CABLE_SLACK[0] + k)) * PERCENT_PER_M
         pressure = _get(act, int(_get(p, L.W.flexor_actadr + k)) + L.ACT_PRESSURE)
         cable_torque += _get(p, L.W.flexor_coef + k) * actuator_force(c_pct, pressure, atmosphere, force_min)
     k, h = int(_get(p, L.W.knee_dof)), hip_dof

@@ -45,7 +45,7 @@ from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.layout import HEADER_SIZE
+from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, U_CABLE_BROKEN, U_CABLE_SLACK
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native_callbacks import NativeCallbacks, choose_backend, parameter_words
 from hurex_mj.plant.physics import KneePhysics
@@ -126,7 +126,8 @@ class KneeTwin:
             raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
             check_number(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
-        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_resetData(self.model, self.data)  # also clears the fault words
+        self._cable_faults = False
         self._impossible = None
         idx = self.indices
         hip_angle, hip_velocity, _ = self._callbacks.hip.state(0.0)
@@ -292,8 +293,24 @@ class KneeTwin:
         act, atmosphere = d.act, self.params.atmosphere_pa
         p0 = (float(act[idx.pma_pressure[0]]) - atmosphere) / PA_PER_BAR
         p1 = (float(act[idx.pma_pressure[1]]) - atmosphere) / PA_PER_BAR
+        if self._cable_faults:  # slack cables sit more contracted, broken ones carry nothing
+            user = d.userdata
+            s0, s1 = float(user[U_CABLE_SLACK[0]]), float(user[U_CABLE_SLACK[1]])
+            f0 = 0.0 if user[U_CABLE_BROKEN[0]] != 0.0 else float(kernel.force_n((c0 + s0) * PERCENT_PER_M, p0))
+            f1 = 0.0 if user[U_CABLE_BROKEN[1]] != 0.0 else float(kernel.force_n((c1 + s1) * PERCENT_PER_M, p1))
+            return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]), f0, f1, p0, p1)
         return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]),
                 float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1)), p0, p1)
+
+    def set_fault_words(self, words: Sequence[float]) -> None:
+        """Write the plant-fault words both callback backends read (the order of
+        :data:`hurex_mj.plant.layout.FAULT_WORDS`: supply drop Pa, inlet stuck (2), exhaust
+        stuck (2), extra leak m^2 (2), cable slack m (2), cable broken (2); 0 = no fault).
+        Cleared by :meth:`reset`; :mod:`hurex_mj.plant.faults` computes them."""
+        user = self.data.userdata
+        for adr, value in zip(FAULT_WORDS, words):
+            user[adr] = value
+        self._cable_faults = any(words[7:11])
 
     @property
     def duties(self) -> np.ndarray:
