@@ -31,6 +31,8 @@ class LoopSpec:
     reference: Any
     duration: float
     initial_mean_force: float | None = None
+    supervisor: Any = None
+    faults: Any = None
 
 
 def run_lockstep(runs: Sequence[LoopSpec], threads: int = 1, progress: Callable[[float], None] | None = None,
@@ -51,8 +53,8 @@ def run_lockstep(runs: Sequence[LoopSpec], threads: int = 1, progress: Callable[
     if len(periods) != 1:
         raise InputError(f"the runs of a lockstep batch must share one controller period, got {sorted(periods)} s")
     period = periods.pop()
-    loops = [ClosedLoop(s.twin, s.controller, s.reference, s.duration, initial_mean_force=s.initial_mean_force)
-             for s in runs]
+    loops = [ClosedLoop(s.twin, s.controller, s.reference, s.duration, initial_mean_force=s.initial_mean_force,
+                        supervisor=s.supervisor, faults=s.faults) for s in runs]
     failures: dict[int, Exception] = {}
     with TwinBatch([s.twin for s in runs], threads) as batch, batch.callbacks():
         everyone = np.arange(len(loops))

@@ -11,10 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from hurex_mj.core.units import PA_PER_BAR
+from hurex_mj.plant.faults import FaultSchedule
 from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.supervisor import Supervisor
 from hurex_mj.sim.scenario import (
     Scenario,
     check_buildable,
@@ -36,6 +39,8 @@ class Setup:
     reference: Any
     duration: float
     initial_mean_force: float
+    supervisor: Supervisor | None = None
+    faults: FaultSchedule | None = None
 
 
 def build(scenario: Scenario, controller_name: str, *, duration: float | None = None,
@@ -49,7 +54,18 @@ def build(scenario: Scenario, controller_name: str, *, duration: float | None = 
     twin = KneeTwin(scenario.plant, hip=getattr(reference, "hip", None), valves=valves, sensors=scenario.sensors,
                     knee_loads=scenario.disturbances, seed=scenario.run.seed, backend=backend or scenario.run.backend)
     return Setup(scenario, controller_name, twin, controller, reference,
-                 run_duration(scenario, reference, duration), initial_mean_force(scenario, controller_name))
+                 run_duration(scenario, reference, duration), initial_mean_force(scenario, controller_name),
+                 make_supervisor(scenario, controller.sample_time),
+                 FaultSchedule(scenario.faults, scenario.plant.supply_pressure_bar * PA_PER_BAR) if scenario.faults else None)
+
+
+def make_supervisor(scenario: Scenario, sample_time: float) -> Supervisor | None:
+    """The scenario's supervisor (None with ``[safety] enabled = false``). It knows the
+    nominal device only: the controllers' model and the nominal valves."""
+    if not scenario.safety.enabled:
+        return None
+    nominal = scenario.nominal
+    return Supervisor(scenario.safety, nominal, sample_time, (nominal.valve_area_max,) * 2)
 
 
 def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | None = None,
@@ -62,10 +78,11 @@ def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | 
     setup = build(scenario, controller_name, duration=duration)
     try:
         return runner.run(setup.twin, setup.controller, setup.reference, setup.duration,
-                          initial_mean_force=setup.initial_mean_force, progress=progress)
+                          initial_mean_force=setup.initial_mean_force, progress=progress,
+                          supervisor=setup.supervisor, faults=setup.faults)
     except PhysicallyImpossibleState as exc:
         raise exc.during(scenario.name, controller_name, setup.twin.time) from exc
 
 
-__all__ = ["Setup", "build", "run_scenario", "run_duration", "initial_mean_force", "make_reference",
+__all__ = ["Setup", "build", "run_scenario", "make_supervisor", "run_duration", "initial_mean_force", "make_reference",
            "make_controller", "check_buildable"]

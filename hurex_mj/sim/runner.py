@@ -8,6 +8,7 @@ the pressures that hold it statically with the requested mean cable tension.
 
 from __future__ import annotations
 
+import dataclasses
 import time as wallclock
 from typing import Callable, Protocol
 
@@ -16,9 +17,12 @@ import numpy as np
 from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.core.fields import FieldError
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
+from hurex_mj.plant.faults import FaultSchedule
 from hurex_mj.plant.twin import KneeTwin
 from hurex_mj.plant.valves import clip_duty
+from hurex_mj.sim.faulty import FaultyController
 from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.supervisor import Supervisor
 
 
 class Reference(Protocol):
@@ -39,7 +43,8 @@ def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float =
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
         initial_mean_force: float | None = None,
         progress: Callable[[float], None] | None = None,
-        on_tick: Callable[[KneeTwin, ReferenceSample], None] | None = None) -> RunLog:
+        on_tick: Callable[[KneeTwin, ReferenceSample], None] | None = None,
+        supervisor: Supervisor | None = None, faults: FaultSchedule | None = None) -> RunLog:
     """Run `controller` on `twin` tracking `reference` for `duration` s from rest on the reference.
 
     `initial_mean_force` (N) is the mean cable tension of the initial static state (the
@@ -49,9 +54,11 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
     `progress`, if given, is called with the fraction done about every 1 % of the run.
     `on_tick`, the run's observer (the video recorder is one), is called at every tick
     (including the final state) with the twin and the reference sample, after the tick's
-    log row.
+    log row. `supervisor` (:mod:`hurex_mj.sim.supervisor`) stands between the controller and
+    the valves; `faults` (:class:`hurex_mj.plant.faults.FaultSchedule`) are injected.
     """
-    loop = ClosedLoop(twin, controller, reference, duration, initial_mean_force=initial_mean_force)
+    loop = ClosedLoop(twin, controller, reference, duration, initial_mean_force=initial_mean_force,
+                      supervisor=supervisor, faults=faults)
     report_every = max(1, loop.n_ticks // 100)
     with twin.callbacks():
         for k in range(loop.n_ticks + 1):
@@ -78,7 +85,10 @@ class ClosedLoop:
     """
 
     def __init__(self, twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
-                 initial_mean_force: float | None = None) -> None:
+                 initial_mean_force: float | None = None, supervisor: Supervisor | None = None,
+                 faults: FaultSchedule | None = None) -> None:
+        if faults is not None and faults.controller:
+            controller = FaultyController(controller, faults.controller)
         ts = controller.sample_time
         twin.params.steps_in(ts, "the controller's period")  # the twin must hold each duty for a whole tick
         n_ticks = int(round(duration / ts))
@@ -87,9 +97,15 @@ class ClosedLoop:
                              f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
         self.twin, self.controller, self.reference = twin, controller, reference
         self.sample_time, self.n_ticks = ts, n_ticks
-        self._measurement = reset_on_reference(
-            twin, reference, DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force)
+        self.supervisor, self.faults = supervisor, faults
+        if faults is not None:
+            faults.reset()
+        if supervisor is not None:
+            supervisor.reset()
+        self._measurement = self._sensed(reset_on_reference(
+            twin, reference, DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force))
         controller.reset()
+        self._held = (0.0, 0.0)
         self._log = _Log(n_ticks + 1)
         self._truth = twin.truth_sample()
         self._tick = 0
@@ -102,15 +118,38 @@ class ClosedLoop:
         ref = self.reference_sample = self.reference.sample(t)
         last = k == self.n_ticks
         tic = wallclock.perf_counter()
-        duties = tuple(self.twin.duties) if last else self.controller.step(t, self._measurement, ref)
+        if last:
+            duties = tuple(self.twin.duties)
+        elif self.supervisor is None:
+            duties = self.controller.step(t, self._measurement, ref)
+            if duties is None:  # a missed tick: the valves hold the last duties
+                duties = self._held
+        else:
+            try:
+                answer = self.controller.step(t, self._measurement, ref)
+            except Exception as exc:  # noqa: BLE001 - the watchdog's to handle: an event and a safe state
+                answer = exc
+            duties = self.supervisor.filter(t, self._measurement, answer, getattr(self.controller, "latency", 0.0))
         elapsed = wallclock.perf_counter() - tic
+        if self.faults is not None and not last:
+            duties = self.faults.valve_duties(duties, t, self.sample_time)
+            self.faults.apply_plant(self.twin, t)
+        self._held = duties
         self._log.record(k, truth, self.twin.air_used, ref.angle, self._measurement.knee, duties, elapsed)
         return None if last else duties
+
+    def _sensed(self, measurement):
+        return measurement if self.faults is None or not self.faults.sensors else self.faults.measure(measurement)
+
+    @property
+    def events(self) -> list:
+        """The supervisor's events so far (empty without a supervisor)."""
+        return [] if self.supervisor is None else list(self.supervisor.events)
 
     def observe(self) -> None:
         """Read the sensors after the twin was stepped by one sample time."""
         self._truth = truth = self.twin.truth_sample()
-        self._measurement = self.twin.measure_sample(truth)
+        self._measurement = self._sensed(self.twin.measure_sample(truth))
         self._tick += 1
 
     @property
@@ -119,7 +158,11 @@ class ClosedLoop:
         return self._tick >= self.n_ticks
 
     def run_log(self) -> RunLog:
-        return self._log.run_log()
+        log = self._log.run_log()
+        if self.supervisor is None:
+            return log
+        return dataclasses.replace(log, events=tuple(e.as_dict() for e in self.supervisor.events),
+                                   supervised=True)
 
 
 class _Log:

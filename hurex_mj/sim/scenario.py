@@ -32,6 +32,7 @@ from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import SensorSpec
 from hurex_mj.sim import schema, tables
 from hurex_mj.sim.schema import RunSettings
+from hurex_mj.sim.supervisor import SafetySettings
 from hurex_mj.sim.tables import ScenarioError
 from hurex_mj.tasks.references import make_reference as make_named_reference
 
@@ -41,7 +42,7 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "order", "reference", "nominal", "plant", "sensors", "valves",
-                  "patient", "disturbance", "run", "controller")
+                  "patient", "disturbance", "faults", "safety", "run", "controller")
 
 
 class DeprecatedKeyWarning(FutureWarning):
@@ -78,6 +79,8 @@ class Scenario:
     tags: tuple[str, ...] = ()
     deprecations: tuple[str, ...] = ()
     order: int = schema.DEFAULT_ORDER
+    faults: tuple[Any, ...] = ()
+    safety: SafetySettings = field(default_factory=SafetySettings)
 
     def options_for(self, controller: str) -> dict[str, Any]:
         """Controller options: the [controller] table's common keys, then [controller.<name>]."""
@@ -177,6 +180,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
             valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area", (0.0, 0.0)),
             disturbances=tables.patient_table(data) + tables.disturbance_tables(data.get("disturbance", [])), run=run,
             controller_options=tables.controller_table(tables.table(data, "controller")),
+            faults=tables.fault_tables(data.get("faults", [])), safety=tables.safety_table(tables.table(data, "safety")),
             source=source, text=text, deprecations=tuple(notes))
     except FieldError as exc:
         raise _error(exc) from None
@@ -234,6 +238,10 @@ def check_buildable(scenario: Scenario) -> None:
     if duration > LONGEST_RUN_S:
         raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
                             f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
+    for k, fault in enumerate(scenario.faults):
+        if fault.start >= duration:
+            raise ScenarioError(f"faults[{k}].start_s = {fault.start:g} s is outside the allowed range "
+                                f"[0, {duration:g}) s: the run lasts {duration:g} s", key=f"faults[{k}].start_s")
     start = reference.sample(0.0)
     patients = [d for d in scenario.disturbances if isinstance(d, PatientKnee)]
     if patients:

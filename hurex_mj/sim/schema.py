@@ -22,10 +22,11 @@ from hurex_mj.core import units
 from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declared, defaults, format_default, spec_table
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import MEAN_FORCE
-from hurex_mj.plant import disturbances
+from hurex_mj.plant import disturbances, faults
 from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.valves import ProportionalValves
+from hurex_mj.sim.supervisor import SAFE_STATE_BY_CAUSE, SafetySettings
 from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES, reference_defaults, reference_options
 
 #: Unit of a declared field -> (the key's suffix, factor from the field's unit to the key's).
@@ -159,6 +160,15 @@ def disturbance_keys(kind: str) -> dict[str, Key]:
     return keys_of(cls, required=tuple(n for n, v in defaults(cls).items() if v is None))
 
 
+def fault_keys(kind: str) -> dict[str, Key]:
+    """The keys of one [[faults]] kind (start_s, end_s and its own)."""
+    cls = faults.FAULT_CLASSES[kind]
+    return keys_of(cls, required=tuple(n for n, v in defaults(cls).items() if v is None))
+
+
+SAFETY_KEYS = keys_of(SafetySettings)
+
+
 @dataclass(frozen=True)
 class RunSettings:
     """[run]: duration (None = the reference's hint or 60 s), noise seed, controllers to run,
@@ -230,7 +240,7 @@ def schema_markdown() -> str:
         ("tags", Names(tuple(TAGS)), (), "; ".join(f"`{t}`: {m}" for t, m in TAGS.items())),
         ("order", ORDER, DEFAULT_ORDER, "place in its set's tables and runs, after the role (lower first)"),
     ]), "Tables: `[reference]` (required), `[nominal]`, `[plant]`, `[sensors]`, `[valves]`, `[patient]`, "
-        "`[[disturbance]]`, `[run]`, `[controller]`, below."]
+        "`[[disturbance]]`, `[[faults]]`, `[safety]`, `[run]`, `[controller]`, below."]
     rows = ["| kind | options (unit, allowed; default) |", "|---|---|"]
     rows += [f"| `{kind}` | {_options_cell(reference_keys(kind))} |" for kind in REFERENCES]
     renamed = "; ".join(f"{kind}: " + ", ".join(f"`{a}` -> `{b}`" for a, b in names.items())
@@ -254,6 +264,16 @@ def schema_markdown() -> str:
     rows += [f"| `{kind}` | {_options_cell(disturbance_keys(kind))} |" for kind in DISTURBANCE_CLASSES]
     sections += ["### `[[disturbance]]`", "Each entry is one external knee torque (`hurex_mj.plant.disturbances`); "
                  "+ = flexion, so a spasm of the extensors is a negative peak.", "\n".join(rows)]
+    rows = ["| kind | acts on | keys (unit, allowed; default) |", "|---|---|---|"]
+    rows += [f"| `{kind}` | {cls.where} | {_options_cell(fault_keys(kind))} |" for kind, cls in faults.FAULT_CLASSES.items()]
+    sections += ["### `[[faults]]`", "Each entry is one fault (`hurex_mj.plant.faults`), active from `start_s` until "
+                 "`end_s` (default: never cleared); `pma` is `flexor` or `extensor`. Plant faults act inside the "
+                 "physics (both callback backends), sensor faults on what the controller and the supervisor read, "
+                 "controller faults on the controller's answer.", "\n".join(rows)]
+    causes = ", ".join(f"`{c}` -> `{v}`" for c, v in SAFE_STATE_BY_CAUSE.items())
+    sections += ["### `[safety]`", "The safety supervisor between the controller and the valves "
+                 "(`hurex_mj.sim.supervisor`); on by default. The safe state of each cause (`safe_state = \"auto\"`): "
+                 f"{causes}.", spec_table(_key_rows(SAFETY_KEYS))]
     sections += ["### `[run]`", spec_table(_key_rows(run_keys()))]
     rows = []
     for name in CONTROLLERS:
@@ -269,5 +289,5 @@ def schema_markdown() -> str:
 
 __all__ = ["Key", "SUFFIXES", "NAME", "TAGS", "ROLES", "ORDER", "DEFAULT_ORDER", "SCALE", "DURATION", "SEED", "SENSOR_KEYS", "VALVE_KEYS",
            "PATIENT_KEYS", "DISTURBANCE_CLASSES", "RunSettings", "run_keys", "param_keys", "reference_keys",
-           "disturbance_keys", "deprecated_param_names", "schema_markdown", "key_for", "keys_of",
+           "disturbance_keys", "fault_keys", "SAFETY_KEYS", "deprecated_param_names", "schema_markdown", "key_for", "keys_of",
            "DEFAULT_DURATION_S"]

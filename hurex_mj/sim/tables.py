@@ -14,9 +14,11 @@ from typing import Any, Mapping, Sequence
 from hurex_mj.controllers import CONTROLLERS, controller_options
 from hurex_mj.core.fields import Choice, FieldError, InputError, Names, declared
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.plant.faults import FAULT_CLASSES
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
 from hurex_mj.sim import schema
+from hurex_mj.sim.supervisor import SafetySettings
 from hurex_mj.tasks.references import REFERENCES, renamed_options
 
 
@@ -216,3 +218,44 @@ def controller_table(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return merged
 
 
+
+
+# ---- [[faults]], [safety] ----
+
+def fault_tables(entries: Any) -> tuple[Any, ...]:
+    if isinstance(entries, dict):
+        entries = [entries]
+    if not isinstance(entries, list):
+        raise ScenarioError(f"faults must be an array of tables ([[faults]]), got {entries!r}", key="faults")
+    return tuple(_fault(f"faults[{k}]", entry) for k, entry in enumerate(entries))
+
+
+def _fault(where: str, entry: Any) -> Any:
+    if not isinstance(entry, dict):
+        raise ScenarioError(f"{where} must be a table, got {entry!r}", key=where)
+    kinds = tuple(FAULT_CLASSES)
+    if "kind" not in entry:
+        raise ScenarioError(f"{where}.kind is missing; allowed values: {', '.join(kinds)}", key=f"{where}.kind")
+    kind = Choice(kinds).check(f"{where}.kind", entry["kind"])
+    keys = schema.fault_keys(kind)
+    values = read_keys(f"{where} (kind {kind!r})", {k: v for k, v in entry.items() if k != "kind"}, keys)
+    for key in keys.values():
+        if key.required and key.attribute not in values:
+            raise ScenarioError(f"{where}.{key.toml} is missing; it is required for kind {kind!r} "
+                                f"({key.spec.describe()})", key=f"{where}.{key.toml}")
+    try:
+        return FAULT_CLASSES[kind](**values)
+    except FieldError as exc:
+        toml = next((k.toml for k in keys.values() if k.attribute == exc.field), exc.field)
+        raise ScenarioError(f"{where}.{toml}: {exc}", key=f"{where}.{toml}") from None
+
+
+def safety_table(table: Mapping[str, Any]) -> SafetySettings:
+    values = read_keys("safety", table, schema.SAFETY_KEYS)
+    try:
+        settings = SafetySettings(**values)
+    except FieldError as exc:
+        raise ScenarioError(str(exc), key=exc.field) from None
+    if not settings.knee_min < settings.knee_max:
+        raise ScenarioError(f"safety.knee_min_deg must be below safety.knee_max_deg", key="safety.knee_min_deg")
+    return settings

@@ -204,6 +204,16 @@ class VideoRecorder:
         self._opened = wallclock.perf_counter()
         self._closed: VideoInfo | None = None
 
+    def set_alert(self, events: Sequence[Any]) -> None:
+        """Show the supervisor's events (:class:`hurex_mj.sim.supervisor.Event`) in the overlay
+        from now on: the first one and its reaction, and how many followed."""
+        overlay = self._frames.overlay
+        if overlay is None or not events:
+            return
+        first = events[0]
+        more = f" (+{len(events) - 1})" if len(events) > 1 else ""
+        overlay.alert = f"SUPERVISOR {first.time:.2f} s: {first.cause} -> {first.reaction}{more}"
+
     def capture(self, twin: KneeTwin, reference_angle: float, error_rad: float | None = None) -> int:
         """Offer the twin's current state; adds the frames now due (0, 1 or more) and returns
         how many. `error_rad`: tracking error knee - reference (default: from the true knee)."""
@@ -262,14 +272,16 @@ def record_run(twin: KneeTwin, controller: Controller, reference: runner.Referen
                size: tuple[int, int] = DEFAULT_SIZE, quality: str = DEFAULT_QUALITY,
                labels: Mapping[str, str] | None = None, initial_mean_force: float | None = None,
                overlay: bool = True, fallback: bool = True,
-               progress: Callable[[float], None] | None = None) -> VideoInfo:
+               progress: Callable[[float], None] | None = None, supervisor: Any = None,
+               faults: Any = None) -> VideoInfo:
     """Run `controller` on `twin` tracking `reference` for `duration` s with
     :func:`hurex_mj.sim.runner.run` (from rest on the reference) and record it.
 
     Returns :class:`VideoInfo`; its ``log`` is the run's RunLog (the same run, so metrics
     can be taken from it). `labels` default to the controller's name; `initial_mean_force`
     (N) is the mean cable tension of the initial rest state, as for the runner (None: its
-    default).
+    default). `supervisor` and `faults` are the runner's; the overlay shows the
+    supervisor's events from the tick they happen.
     """
     if labels is None:
         labels = {"controller": str(getattr(controller, "name", type(controller).__name__))}
@@ -277,8 +289,13 @@ def record_run(twin: KneeTwin, controller: Controller, reference: runner.Referen
     recorder = VideoRecorder(twin, out_path, fps=fps, camera=camera, size=size, quality=quality, labels=labels,
                              duration=duration, reference_curve=curve, overlay=overlay, fallback=fallback)
     try:
+        def on_tick(tw: KneeTwin, ref: Any) -> None:
+            if supervisor is not None and supervisor.events:
+                recorder.set_alert(supervisor.events)
+            recorder.capture(tw, ref.angle)
+
         log = runner.run(twin, controller, reference, duration, initial_mean_force=initial_mean_force,
-                         progress=progress, on_tick=lambda tw, ref: recorder.capture(tw, ref.angle))
+                         progress=progress, on_tick=on_tick, supervisor=supervisor, faults=faults)
     finally:
         info = recorder.close()
     return _with_log(info, log)
@@ -306,7 +323,8 @@ def record_scenario(scenario: Scenario | str | Path, controller_name: str | None
     tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
     try:
         info = record_run(setup.twin, setup.controller, setup.reference, setup.duration, tmp,
-                          initial_mean_force=setup.initial_mean_force, **options)
+                          initial_mean_force=setup.initial_mean_force, supervisor=setup.supervisor,
+                          faults=setup.faults, **options)
     except BaseException as exc:
         kept = _keep_partial(tmp, out)
         if isinstance(exc, PhysicallyImpossibleState):

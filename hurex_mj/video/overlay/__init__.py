@@ -36,6 +36,8 @@ class Overlay:
                  reference_curve: tuple[Sequence[float], Sequence[float]] | None) -> None:
         self.style = Style.for_size(size)
         self.labels = labels
+        #: A line about the supervisor's events (None: none yet), set by the recorder.
+        self.alert: str | None = None
         self.duration = duration
         #: (t s, reference deg, knee deg) of every frame drawn, for the chart.
         self.history: list[tuple[float, float, float]] = []
@@ -57,6 +59,8 @@ class Overlay:
         frame = np.array(frame, copy=True)
         self.history.append((t, math.degrees(ref), math.degrees(knee)))
         lines = text_lines(style, self.labels, self.duration, t, knee, ref, error, pressures, forces)
+        if self.alert:  # the supervisor's latest event, in red
+            lines = [*lines, (self.alert, ALERT_RED)]
         panel = panel_box(style, lines)
         boxes = [panel]
         chart = chart_box(style, panel)
@@ -85,4 +89,7 @@ class Overlay:
         return np.asarray(image)
 
 
-__all__ = ["Overlay", "label_anchors"]
+#: Colour of the supervisor's alert line (RGB).
+ALERT_RED = (255, 80, 80)
+
+__all__ = ["Overlay", "label_anchors", "ALERT_RED"]

@@ -1,0 +1,311 @@
+"""The safety supervisor between the controller and the valves: limits, plausibility, watchdog, safe states.
+
+Every tick it sees what the controller saw (the measurement) and what it asked for, and
+returns the duties the valves get. It enforces, whatever the controller asks:
+
+| check | cause | trips when (defaults in :class:`SafetySettings`) |
+|---|---|---|
+| pressure ceiling | `pressure_ceiling` | a measured PMA pressure above `pressure_ceiling_bar` (<= the 6 bar rating) |
+| both PMAs exhausted | (clamp, no event) | both duties exhaust while both pressures are below `exhaust_floor_bar`: the lower one is closed |
+| soft knee limits | `knee_soft_limit` | the measured knee outside [`knee_min`, `knee_max`] |
+| velocity / cable torque | `knee_velocity_limit`, `cable_torque_limit` | abs(velocity) or abs(F0 - F1) r above the limit |
+| NaN | `sensor_nan` | any channel non-finite |
+| jump beyond physics | `encoder_jump` | the encoder moved more than `jump_tolerance` beyond what its velocity channel explains over the tick |
+| frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` |
+| load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance`, `persistence` ticks in a row |
+| pressure model (eqs 7-9, 14) | `pressure_mismatch` | a PMA's pressure differs from the pneumatic model's prediction over the tick (from the last measurement and the duties sent) by more than `pressure_tolerance_bar` plus 25 % of the predicted change, `persistence` ticks in a row |
+| watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
+
+On the first violation it latches a safe state until :meth:`Supervisor.reset`:
+
+| safe state | duties | what the physics does |
+|---|---|---|
+| `hold` | both valves closed | the air mass in each PMA is kept, so the cable forces and the knee stay where they are (eq 8 with no flow) |
+| `vent` | both exhaust at `vent_duty` | both PMAs empty slowly; the knee becomes back-drivable and the leg hangs |
+| `descent` | vent, closing both valves at any tick whose measured speed exceeds `descent_speed` | the leg is lowered to hanging no faster than that |
+
+Which one per cause: :data:`SAFE_STATE_BY_CAUSE` (chosen from the simulation study of
+:mod:`hurex_mj.experiments.safe_states`). While latched, a measured pressure above the
+ceiling still opens that PMA's exhaust. Every event is logged once per cause with time,
+cause, the values that tripped it and the reaction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from hurex_mj.core.fields import Choice, Field, Flag, check_declared, declare
+from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.physics.params import TwinParams
+
+SAFE_STATES = ("hold", "vent", "descent")
+#: The safe state of each cause (see the study in REPORT.md, ``hurex-mj paper --set faults``):
+#: a fault of the sensors or of the controller leaves the pneumatics sound, so closing the
+#: valves keeps the leg still; a fault of the pneumatics (pressure not where the model puts
+#: it, a cable not pulling as eq 10 says) cannot be held, so the PMAs are emptied slowly.
+SAFE_STATE_BY_CAUSE = {
+    "pressure_ceiling": "vent", "pressure_mismatch": "vent", "force_mismatch": "hold",
+    "knee_soft_limit": "hold", "knee_velocity_limit": "hold", "cable_torque_limit": "hold",
+    "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold",
+    "controller_exception": "hold", "controller_missed_tick": "hold", "controller_late_tick": "hold",
+    "controller_nonfinite": "hold",
+}
+CAUSES = tuple(SAFE_STATE_BY_CAUSE)
+
+
+@dataclass(frozen=True)
+class SafetySettings:
+    """[safety]: the supervisor's limits and tolerances (every default a stated choice)."""
+
+    enabled: bool = declare(True, Flag(), "false: no supervisor (a bare controller, for study)")
+    pressure_ceiling: float = declare(6.0, Field("bar gauge", 0.0, 6.0, "Festo DMSP-40 rating 6 bar", low_open=True),
+                                      "highest PMA pressure allowed")
+    exhaust_floor: float = declare(0.1, Field("bar gauge", 0.0, 6.0, "chosen"),
+                                   "below this in both PMAs, exhausting both at once is refused")
+    knee_min: float = declare(-1.0472, Field("rad", -math.pi, math.pi, "chosen: -60 deg"), "soft knee limit (extension)")
+    knee_max: float = declare(1.4486, Field("rad", -math.pi, math.pi, "chosen: 83 deg, inside the 86 deg hard stop"),
+                              "soft knee limit (flexion)")
+    knee_margin: float = declare(0.0436, Field("rad", 0.0, 0.5, "chosen: 2.5 deg"),
+                                 "the knee must stay within the soft limits plus this after a trip")
+    velocity_limit: float = declare(5.236, Field("rad/s", 0.0, 100.0, "chosen: 300 deg/s", low_open=True),
+                                    "largest knee speed allowed")
+    torque_limit: float = declare(25.0, Field("N m", 0.0, 200.0, "chosen: above the device's ~20 N m", low_open=True),
+                                  "largest net cable torque allowed")
+    jump_tolerance: float = declare(0.0262, Field("rad", 0.0, 1.0, "chosen: 1.5 deg", low_open=True),
+                                    "encoder motion per tick beyond its velocity channel")
+    frozen_tolerance: float = declare(0.0175, Field("rad", 0.0, 1.0, "chosen: 1 deg", low_open=True),
+                                      "motion the velocity channel shows while the encoder repeats a value")
+    force_tolerance: float = declare(40.0, Field("N", 0.0, 1000.0, "chosen", low_open=True),
+                                     "load cell vs eq 10")
+    pressure_tolerance: float = declare(0.05, Field("bar", 0.0, 6.0, "chosen", low_open=True),
+                                        "pressure vs the pneumatic model over a tick")
+    persistence: int = declare(2, Field("ticks", 1, 100, "chosen", integer=True),
+                               "ticks in a row a model check must fail")
+    latency_limit: float = declare(0.01, Field("s", 0.0, 1.0, "one 100 Hz tick", low_open=True),
+                                   "latest the controller may answer")
+    vent_duty: float = declare(0.1, Field("-", 0.0, 1.0, "chosen", low_open=True), "exhaust duty of `vent`")
+    descent_speed: float = declare(0.349, Field("rad/s", 0.0, 10.0, "chosen: 20 deg/s", low_open=True),
+                                   "speed limit of `descent`")
+    safe_state: str = declare("auto", Choice(("auto",) + SAFE_STATES),
+                              "`auto`: per cause (SAFE_STATE_BY_CAUSE); else this one for every cause (for study)")
+
+    def __post_init__(self) -> None:
+        check_declared(self, prefix="safety.")
+
+
+@dataclass(frozen=True)
+class Event:
+    """One supervisor event: time s, cause, the measured values that tripped it, the reaction."""
+
+    time: float
+    cause: str
+    values: tuple[tuple[str, float], ...]
+    reaction: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"time_s": self.time, "cause": self.cause, "values": dict(self.values), "reaction": self.reaction}
+
+
+class Supervisor:
+    """One run's supervisor (mutable: latch, last readings, events). Plain floats per tick."""
+
+    def __init__(self, settings: SafetySettings, nominal: TwinParams, sample_time: float,
+                 valve_areas: tuple[float, float], leak_areas: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.settings = s = settings
+        self.sample_time = float(sample_time)
+        self._air = nominal.pneumatics()
+        self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
+        self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
+        self._radius = nominal.pulley_radius
+        self._atm = nominal.atmosphere_pa
+        self._limits = (s.knee_min, s.knee_max, s.velocity_limit, s.torque_limit, s.pressure_ceiling)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the latch and the history (a new run, or the operator's reset)."""
+        self.state: str | None = None
+        self.events: list[Event] = []
+        self._causes: set[str] = set()
+        self._last: tuple[float, float, float, float] | None = None  # knee, velocity, p0, p1
+        self._prediction: tuple[float, float] | None = None
+        self._frozen_since: float = 0.0
+        self._strikes = {"force": [0, 0], "pressure": [0, 0]}
+        self.clamped_ticks = 0
+
+    @property
+    def tripped(self) -> bool:
+        return self.state is not None
+
+    # ---- the tick ----
+    def filter(self, t: float, m: Any, answer: Any, latency: float) -> tuple[float, float]:
+        """The duties for the valves, given the measurement `m` and the controller's `answer`
+        (two duties, None for a missed tick, or the exception it raised) after `latency` s."""
+        s = self.settings
+        knee, velocity = float(m.knee), float(m.knee_velocity)
+        f0, f1 = float(m.cable_forces[0]), float(m.cable_forces[1])
+        p0, p1 = float(m.pressures_bar[0]), float(m.pressures_bar[1])
+        duties = self._watchdog(t, answer, latency)
+        finite = math.isfinite(knee + velocity + f0 + f1 + p0 + p1)
+        if not finite:
+            self._trip(t, "sensor_nan", (("knee_rad", knee), ("knee_velocity_rad_s", velocity), ("force0_n", f0),
+                                         ("force1_n", f1), ("p0_bar", p0), ("p1_bar", p1)))
+        else:
+            self._limits_check(t, knee, velocity, f0, f1, p0, p1)
+            self._plausibility(t, knee, velocity, f0, f1, p0, p1)
+        if self.state is not None:
+            duties = self._safe_duties(velocity if finite else math.nan)
+        elif duties is None:
+            duties = (0.0, 0.0)
+        duties = self._clamp(duties, p0, p1)
+        self._remember(knee, velocity, p0, p1, duties, finite)
+        return duties
+
+    def _watchdog(self, t: float, answer: Any, latency: float) -> tuple[float, float] | None:
+        if isinstance(answer, BaseException):
+            self._trip(t, "controller_exception", (("latency_s", latency),), detail=f"{type(answer).__name__}: {answer}")
+            return None
+        if answer is None:
+            self._trip(t, "controller_missed_tick", (("latency_s", latency),))
+            return None
+        if latency > self.settings.latency_limit:
+            self._trip(t, "controller_late_tick", (("latency_s", latency),))
+        try:
+            u0, u1 = float(answer[0]), float(answer[1])
+        except (TypeError, ValueError, IndexError):
+            self._trip(t, "controller_nonfinite", (), detail=f"answer {answer!r} is not two duties")
+            return None
+        if not math.isfinite(u0 + u1):
+            self._trip(t, "controller_nonfinite", (("duty0", u0), ("duty1", u1)))
+            return None
+        return u0, u1
+
+    def _limits_check(self, t, knee, velocity, f0, f1, p0, p1) -> None:
+        lo, hi, vmax, tmax, ceiling = self._limits
+        if not lo <= knee <= hi:
+            self._trip(t, "knee_soft_limit", (("knee_rad", knee), ("limit_rad", lo if knee < lo else hi)))
+        if abs(velocity) > vmax:
+            self._trip(t, "knee_velocity_limit", (("knee_velocity_rad_s", velocity), ("limit_rad_s", vmax)))
+        torque = abs(f0 - f1) * self._radius
+        if torque > tmax:
+            self._trip(t, "cable_torque_limit", (("torque_nm", torque), ("limit_nm", tmax)))
+        if p0 > ceiling or p1 > ceiling:
+            self._trip(t, "pressure_ceiling", (("p0_bar", p0), ("p1_bar", p1), ("ceiling_bar", ceiling)))
+
+    def _plausibility(self, t, knee, velocity, f0, f1, p0, p1) -> None:
+        s, last = self.settings, self._last
+        if last is not None:
+            moved = knee - last[0]
+            expected = 0.5 * (velocity + last[1]) * self.sample_time
+            if abs(moved - expected) > s.jump_tolerance:
+                self._trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last[0]),
+                                               ("expected_motion_rad", expected)))
+            if moved == 0.0:
+                self._frozen_since += expected
+                if abs(self._frozen_since) > s.frozen_tolerance:
+                    self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
+            else:
+                self._frozen_since = 0.0
+        initial, radius = self._eq14
+        contractions = (initial + radius * (knee + EQ14_OFFSET_RAD), initial + radius * (EQ14_OFFSET_RAD - knee))
+        for k, (force, pressure) in enumerate(((f0, p0), (f1, p1))):
+            expected = kernel.force_n(contractions[k] * PERCENT_PER_M, pressure)
+            if abs(force - expected) > s.force_tolerance:
+                self._strike(t, "force", k, "force_mismatch", (("pma", float(k)), ("force_n", force),
+                                                                ("eq10_force_n", expected), ("pressure_bar", pressure)))
+            else:
+                self._strikes["force"][k] = 0
+        prediction = self._prediction
+        if prediction is not None and last is not None:
+            for k, pressure in enumerate((p0, p1)):
+                predicted = prediction[k]
+                change = predicted - last[2 + k]
+                if abs(pressure - predicted) > s.pressure_tolerance + 0.25 * abs(change):
+                    self._strike(t, "pressure", k, "pressure_mismatch",
+                                 (("pma", float(k)), ("pressure_bar", pressure), ("predicted_bar", predicted),
+                                  ("previous_bar", last[2 + k])))
+                else:
+                    self._strikes["pressure"][k] = 0
+
+    def _strike(self, t, check: str, k: int, cause: str, values) -> None:
+        strikes = self._strikes[check]
+        strikes[k] += 1
+        if strikes[k] >= self.settings.persistence:
+            self._trip(t, cause, values)
+
+    def _trip(self, t: float, cause: str, values, detail: str = "") -> None:
+        if cause in self._causes:
+            return
+        self._causes.add(cause)
+        if self.state is None:
+            s = self.settings.safe_state
+            self.state = SAFE_STATE_BY_CAUSE[cause] if s == "auto" else s
+            reaction = f"safe state {self.state}"
+        else:
+            reaction = f"already in safe state {self.state}"
+        if detail:
+            reaction += f" ({detail})"
+        self.events.append(Event(float(t), cause, tuple((k, float(v)) for k, v in values), reaction))
+
+    # ---- what the valves get ----
+    def _safe_duties(self, velocity: float) -> tuple[float, float]:
+        state, vent = self.state, -self.settings.vent_duty
+        if state == "hold":
+            return 0.0, 0.0
+        if state == "descent" and not abs(velocity) <= self.settings.descent_speed:  # NaN: hold too
+            return 0.0, 0.0
+        return vent, vent
+
+    def _clamp(self, duties: tuple[float, float], p0: float, p1: float) -> tuple[float, float]:
+        """The ceiling and the both-exhausted guard, on any duties (controller's or safe state's)."""
+        u0, u1 = duties
+        ceiling, floor = self.settings.pressure_ceiling, self.settings.exhaust_floor
+        clamped = False
+        if p0 >= ceiling and u0 > -1.0:
+            u0, clamped = -1.0, True
+        if p1 >= ceiling and u1 > -1.0:
+            u1, clamped = -1.0, True
+        if self.state != "vent" and self.state != "descent" and u0 < 0.0 and u1 < 0.0 and p0 < floor and p1 < floor:
+            if p0 <= p1:
+                u0 = 0.0
+            else:
+                u1 = 0.0
+            clamped = True
+        if clamped:
+            self.clamped_ticks += 1
+        return u0, u1
+
+    def _remember(self, knee, velocity, p0, p1, duties, finite: bool) -> None:
+        if not finite:
+            self._last = self._prediction = None
+            return
+        self._last = (knee, velocity, p0, p1)
+        self._prediction = (self._predict(0, p0, knee, velocity, duties[0]),
+                            self._predict(1, p1, knee, velocity, duties[1]))
+
+    def _predict(self, k: int, p_bar: float, knee: float, velocity: float, duty: float, substeps: int = 5) -> float:
+        """PMA k's pressure one tick ahead, bar gauge: eqs 7-9 and 14 with the knee moving at
+        the measured speed, explicit Euler in `substeps` steps (the nominal supply and valves)."""
+        air = self._air
+        u = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
+        inlet = u * self._areas[k] if u > 0.0 else 0.0
+        exhaust = self._leaks[k] + (-u * self._areas[k] if u < 0.0 else 0.0)
+        initial, radius = self._eq14
+        sign = 1.0 if k == 0 else -1.0
+        dt = self.sample_time / substeps
+        pressure = p_bar * PA_PER_BAR + self._atm
+        cf, cr, g, ch, un = air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked
+        for j in range(substeps):
+            angle = knee + velocity * dt * j
+            contraction = initial + radius * (sign * angle + EQ14_OFFSET_RAD)
+            inflow = kernel.mass_flow(inlet, air.supply_pa, pressure, cf, cr, g, ch, un) if inlet > 0.0 else 0.0
+            outflow = kernel.mass_flow(exhaust, pressure, air.atmosphere_pa, cf, cr, g, ch, un) if exhaust > 0.0 else 0.0
+            volume_rate = kernel.volume_slope_m2(contraction) * radius * sign * velocity
+            pressure += dt * kernel.pressure_rate(pressure, kernel.volume_m3(contraction), volume_rate, inflow - outflow,
+                                                  g, air.gas_constant, air.temperature)
+        return (pressure - self._atm) / PA_PER_BAR
+
+
+__all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES"]
