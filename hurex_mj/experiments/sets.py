@@ -19,7 +19,7 @@ from hurex_mj.core.fields import FieldError, InputError
 from hurex_mj.sim.scenario import tagged
 
 #: The values of ``sets`` / ``--set``.
-SET_CHOICES = ("paper", "extended", "all")
+SET_CHOICES = ("paper", "extended", "all", "faults")
 
 
 @dataclass(frozen=True)
@@ -46,9 +46,12 @@ def set_of(name: str) -> str:
 
 
 def set_scenarios(sets: str = "all") -> list[str]:
-    """The scenario names of a set choice ("paper", "extended" or "all": paper first)."""
+    """The scenario names of a set choice ("paper", "extended" or "all": paper first; or
+    "faults", the fault set, which "all" leaves out)."""
     if sets not in SET_CHOICES:
         raise InputError(f"set = {sets!r} is not one of the allowed values: {', '.join(SET_CHOICES)}")
+    if sets == "faults":  # not part of "all": the fault set is its own study
+        return [s.name for s in tagged("faults")]
     names = [e.scenario for e in paper_set()] if sets in ("paper", "all") else []
     return names + (list(extended_set()) if sets in ("extended", "all") else [])
 

@@ -17,7 +17,6 @@ from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.runlog import RunLog
-from hurex_mj.sim.supervisor import Supervisor
 from hurex_mj.sim.scenario import (
     Scenario,
     check_buildable,
@@ -26,6 +25,7 @@ from hurex_mj.sim.scenario import (
     make_reference,
     run_duration,
 )
+from hurex_mj.sim.supervisor import Supervisor
 
 
 @dataclass(frozen=True)

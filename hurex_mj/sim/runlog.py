@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-
 #: RunLog fields that are not time series.
 _META = ("events", "supervised")
 

@@ -45,6 +45,10 @@ TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "order", "reference",
                   "patient", "disturbance", "faults", "safety", "run", "controller")
 
 
+#: The shipped fault set's folder under the scenario folder (one scenario per fault).
+FAULT_FOLDER = "faults"
+
+
 class DeprecatedKeyWarning(FutureWarning):
     """A scenario file uses a 0.1 key name (still read, until 0.3); shown by default."""
 
@@ -88,8 +92,9 @@ class Scenario:
 
     @property
     def set_name(self) -> str:
-        """"paper" for a scenario tagged `paper`, else "extended" (beyond the paper)."""
-        return "paper" if "paper" in self.tags else "extended"
+        """"paper" for a scenario tagged `paper`, "faults" for one tagged `faults`, else
+        "extended" (beyond the paper)."""
+        return "paper" if "paper" in self.tags else ("faults" if "faults" in self.tags else "extended")
 
     @property
     def role(self) -> str | None:
@@ -100,8 +105,9 @@ class Scenario:
 # ---- locating and loading ----
 
 def shipped_scenarios() -> list[Path]:
-    """The scenario files shipped with the package, sorted by name."""
-    return sorted(scenario_dir().glob("*.toml"))
+    """The scenario files shipped with the package, sorted by name (the fault set of
+    ``faults/`` after the others)."""
+    return sorted(scenario_dir().glob("*.toml")) + sorted((scenario_dir() / FAULT_FOLDER).glob("*.toml"))
 
 
 def tagged(tag: str) -> list[Scenario]:
@@ -120,9 +126,10 @@ def resolve(spec: str | Path) -> Path:
         return path
     looks_like_path = path.suffix == ".toml" or len(path.parts) > 1
     if len(path.parts) == 1:
-        shipped = scenario_dir() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
-        if shipped.is_file():
-            return shipped
+        for folder in (scenario_dir(), scenario_dir() / FAULT_FOLDER):
+            shipped = folder / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
+            if shipped.is_file():
+                return shipped
     names = ", ".join(p.stem for p in shipped_scenarios())
     what = f"scenario file {spec}" if looks_like_path else f"scenario {spec!r}"
     raise MissingInput(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")

@@ -49,6 +49,7 @@ TAGS: dict[str, str] = {
     "noise": "paper set: the sensor-noise run",
     "robustness": "paper set: a modelling error (the FF+PID RMSE target applies)",
     "disturbance": "paper set: an external torque",
+    "faults": "in the fault set (`--set faults`, `scenarios/faults/`): one fault each, with the supervisor",
 }
 #: The tags that give a paper-set scenario its role in the targets, in report order.
 ROLES = ("nominal", "noise", "robustness", "disturbance")

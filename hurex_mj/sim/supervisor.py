@@ -11,9 +11,10 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 | velocity / cable torque | `knee_velocity_limit`, `cable_torque_limit` | abs(velocity) or abs(F0 - F1) r above the limit |
 | NaN | `sensor_nan` | any channel non-finite |
 | jump beyond physics | `encoder_jump` | the encoder moved more than `jump_tolerance` beyond what its velocity channel explains over the tick |
-| frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` |
+| frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` (leaky sum, 0.5 s) |
+| encoder vs velocity | `encoder_velocity_mismatch` | encoder motion minus the velocity channel's, leaky sum, beyond `frozen_tolerance` (a drift) |
 | load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance`, `persistence` ticks in a row |
-| pressure model (eqs 7-9, 14) | `pressure_mismatch` | a PMA's pressure differs from the pneumatic model's prediction over the tick (from the last measurement and the duties sent) by more than `pressure_tolerance_bar` plus 25 % of the predicted change, `persistence` ticks in a row |
+| pressure model (eqs 7-9, 14) | `pressure_rise`, `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus 10 % of the predicted changes |
 | watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
 
 On the first violation it latches a safe state until :meth:`Supervisor.reset`:
@@ -23,6 +24,7 @@ On the first violation it latches a safe state until :meth:`Supervisor.reset`:
 | `hold` | both valves closed | the air mass in each PMA is kept, so the cable forces and the knee stay where they are (eq 8 with no flow) |
 | `vent` | both exhaust at `vent_duty` | both PMAs empty slowly; the knee becomes back-drivable and the leg hangs |
 | `descent` | vent, closing both valves at any tick whose measured speed exceeds `descent_speed` | the leg is lowered to hanging no faster than that |
+| `brace` | the PMA whose pressure rose by itself exhausts fully, its antagonist fills fully | a stuck-open inlet cannot be closed; co-contraction balances it near mid-range, at most at the supply (<= the rating) |
 
 Which one per cause: :data:`SAFE_STATE_BY_CAUSE` (chosen from the simulation study of
 :mod:`hurex_mj.experiments.safe_states`). While latched, a measured pressure above the
@@ -41,15 +43,18 @@ from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 
-SAFE_STATES = ("hold", "vent", "descent")
+SAFE_STATES = ("hold", "vent", "descent", "brace")
+#: Per-tick factor of the leaky sums of the encoder checks: a 50-tick (0.5 s) time constant.
+LEAK = 0.98
 #: The safe state of each cause (see the study in REPORT.md, ``hurex-mj paper --set faults``):
 #: a fault of the sensors or of the controller leaves the pneumatics sound, so closing the
 #: valves keeps the leg still; a fault of the pneumatics (pressure not where the model puts
-#: it, a cable not pulling as eq 10 says) cannot be held, so the PMAs are emptied slowly.
+#: it) cannot be held: a PMA losing air is emptied slowly with its antagonist (vent), one
+#: filling by itself is balanced by filling its antagonist (brace).
 SAFE_STATE_BY_CAUSE = {
-    "pressure_ceiling": "vent", "pressure_mismatch": "vent", "force_mismatch": "hold",
+    "pressure_ceiling": "brace", "pressure_rise": "brace", "pressure_fall": "vent", "force_mismatch": "hold",
     "knee_soft_limit": "hold", "knee_velocity_limit": "hold", "cable_torque_limit": "hold",
-    "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold",
+    "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold", "encoder_velocity_mismatch": "hold",
     "controller_exception": "hold", "controller_missed_tick": "hold", "controller_late_tick": "hold",
     "controller_nonfinite": "hold",
 }
@@ -76,12 +81,16 @@ class SafetySettings:
                                   "largest net cable torque allowed")
     jump_tolerance: float = declare(0.0262, Field("rad", 0.0, 1.0, "chosen: 1.5 deg", low_open=True),
                                     "encoder motion per tick beyond its velocity channel")
-    frozen_tolerance: float = declare(0.0175, Field("rad", 0.0, 1.0, "chosen: 1 deg", low_open=True),
-                                      "motion the velocity channel shows while the encoder repeats a value")
+    frozen_tolerance: float = declare(0.00873, Field("rad", 0.0, 1.0, "chosen: 0.5 deg", low_open=True),
+                                      "motion the velocity channel shows while the encoder repeats a value, or "
+                                      "encoder and velocity channel disagree by (leaky sums, 0.5 s)")
     force_tolerance: float = declare(40.0, Field("N", 0.0, 1000.0, "chosen", low_open=True),
                                      "load cell vs eq 10")
-    pressure_tolerance: float = declare(0.05, Field("bar", 0.0, 6.0, "chosen", low_open=True),
-                                        "pressure vs the pneumatic model over a tick")
+    pressure_tolerance: float = declare(0.06, Field("bar", 0.0, 6.0, "chosen", low_open=True),
+                                        "pressure vs the pneumatic model, summed over the window (plus 10 % of "
+                                        "the predicted change)")
+    pressure_window: int = declare(20, Field("ticks", 1, 1000, "chosen: 200 ms", integer=True),
+                                   "ticks the pressure residual is summed over")
     persistence: int = declare(2, Field("ticks", 1, 100, "chosen", integer=True),
                                "ticks in a row a model check must fail")
     latency_limit: float = declare(0.01, Field("s", 0.0, 1.0, "one 100 Hz tick", low_open=True),
@@ -131,8 +140,13 @@ class Supervisor:
         self._causes: set[str] = set()
         self._last: tuple[float, float, float, float] | None = None  # knee, velocity, p0, p1
         self._prediction: tuple[float, float] | None = None
-        self._frozen_since: float = 0.0
-        self._strikes = {"force": [0, 0], "pressure": [0, 0]}
+        self._frozen_since = self._disagreement = 0.0
+        self._runaway: int | None = None  # the PMA whose pressure rose beyond the model
+        self._strikes = {"force": [0, 0]}
+        window = self.settings.pressure_window
+        self._residuals = ([0.0] * window, [0.0] * window)
+        self._changes = ([0.0] * window, [0.0] * window)
+        self._tick = 0
         self.clamped_ticks = 0
 
     @property
@@ -143,18 +157,17 @@ class Supervisor:
     def filter(self, t: float, m: Any, answer: Any, latency: float) -> tuple[float, float]:
         """The duties for the valves, given the measurement `m` and the controller's `answer`
         (two duties, None for a missed tick, or the exception it raised) after `latency` s."""
-        s = self.settings
         knee, velocity = float(m.knee), float(m.knee_velocity)
         f0, f1 = float(m.cable_forces[0]), float(m.cable_forces[1])
         p0, p1 = float(m.pressures_bar[0]), float(m.pressures_bar[1])
-        duties = self._watchdog(t, answer, latency)
         finite = math.isfinite(knee + velocity + f0 + f1 + p0 + p1)
-        if not finite:
+        if not finite:  # first: a controller fed NaN answers NaN, and the cause is the sensor
             self._trip(t, "sensor_nan", (("knee_rad", knee), ("knee_velocity_rad_s", velocity), ("force0_n", f0),
                                          ("force1_n", f1), ("p0_bar", p0), ("p1_bar", p1)))
         else:
             self._limits_check(t, knee, velocity, f0, f1, p0, p1)
             self._plausibility(t, knee, velocity, f0, f1, p0, p1)
+        duties = self._watchdog(t, answer, latency)
         if self.state is not None:
             duties = self._safe_duties(velocity if finite else math.nan)
         elif duties is None:
@@ -192,6 +205,7 @@ class Supervisor:
         if torque > tmax:
             self._trip(t, "cable_torque_limit", (("torque_nm", torque), ("limit_nm", tmax)))
         if p0 > ceiling or p1 > ceiling:
+            self._runaway = 0 if p0 > p1 else 1
             self._trip(t, "pressure_ceiling", (("p0_bar", p0), ("p1_bar", p1), ("ceiling_bar", ceiling)))
 
     def _plausibility(self, t, knee, velocity, f0, f1, p0, p1) -> None:
@@ -202,12 +216,14 @@ class Supervisor:
             if abs(moved - expected) > s.jump_tolerance:
                 self._trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last[0]),
                                                ("expected_motion_rad", expected)))
-            if moved == 0.0:
-                self._frozen_since += expected
-                if abs(self._frozen_since) > s.frozen_tolerance:
-                    self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
-            else:
-                self._frozen_since = 0.0
+            # leaky sums (time constant LEAK_TICKS ticks): sensor noise stays bounded, a fault builds up
+            self._frozen_since = (self._frozen_since * LEAK + expected) if moved == 0.0 else 0.0
+            if abs(self._frozen_since) > s.frozen_tolerance:
+                self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
+            self._disagreement = self._disagreement * LEAK + (moved - expected)
+            if abs(self._disagreement) > s.frozen_tolerance:
+                self._trip(t, "encoder_velocity_mismatch", (("knee_rad", knee),
+                                                            ("disagreement_rad", self._disagreement)))
         initial, radius = self._eq14
         contractions = (initial + radius * (knee + EQ14_OFFSET_RAD), initial + radius * (EQ14_OFFSET_RAD - knee))
         for k, (force, pressure) in enumerate(((f0, p0), (f1, p1))):
@@ -219,15 +235,18 @@ class Supervisor:
                 self._strikes["force"][k] = 0
         prediction = self._prediction
         if prediction is not None and last is not None:
+            window = s.pressure_window
+            slot = self._tick % window
             for k, pressure in enumerate((p0, p1)):
                 predicted = prediction[k]
-                change = predicted - last[2 + k]
-                if abs(pressure - predicted) > s.pressure_tolerance + 0.25 * abs(change):
-                    self._strike(t, "pressure", k, "pressure_mismatch",
-                                 (("pma", float(k)), ("pressure_bar", pressure), ("predicted_bar", predicted),
-                                  ("previous_bar", last[2 + k])))
-                else:
-                    self._strikes["pressure"][k] = 0
+                residuals, changes = self._residuals[k], self._changes[k]
+                residuals[slot], changes[slot] = pressure - predicted, abs(predicted - last[2 + k])
+                total = sum(residuals)  # telescopes: the measurement noise does not add up
+                if abs(total) > s.pressure_tolerance + 0.1 * sum(changes):
+                    self._runaway = k if total > 0.0 else None
+                    self._trip(t, "pressure_rise" if total > 0.0 else "pressure_fall", (("pma", float(k)), ("pressure_bar", pressure),
+                                                        ("predicted_bar", predicted), ("window_residual_bar", total)))
+            self._tick += 1
 
     def _strike(self, t, check: str, k: int, cause: str, values) -> None:
         strikes = self._strikes[check]
@@ -254,6 +273,9 @@ class Supervisor:
         state, vent = self.state, -self.settings.vent_duty
         if state == "hold":
             return 0.0, 0.0
+        if state == "brace":  # a PMA filling by itself: exhaust it fully, fill its antagonist to balance it
+            k = self._runaway if self._runaway is not None else 0
+            return (-1.0, 1.0) if k == 0 else (1.0, -1.0)
         if state == "descent" and not abs(velocity) <= self.settings.descent_speed:  # NaN: hold too
             return 0.0, 0.0
         return vent, vent

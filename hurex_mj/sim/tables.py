@@ -257,5 +257,5 @@ def safety_table(table: Mapping[str, Any]) -> SafetySettings:
     except FieldError as exc:
         raise ScenarioError(str(exc), key=exc.field) from None
     if not settings.knee_min < settings.knee_max:
-        raise ScenarioError(f"safety.knee_min_deg must be below safety.knee_max_deg", key="safety.knee_min_deg")
+        raise ScenarioError("safety.knee_min_deg must be below safety.knee_max_deg", key="safety.knee_min_deg")
     return settings
