@@ -14,7 +14,7 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 | frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` (leaky sum, 0.5 s) |
 | encoder vs velocity | `encoder_velocity_mismatch` | encoder motion minus the velocity channel's, leaky sum, beyond `frozen_tolerance` (a drift) |
 | load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance`, `persistence` ticks in a row |
-| pressure model (eqs 7-9, 14) | `pressure_rise`, `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus 10 % of the predicted changes |
+| pressure model (eqs 7-9, 14) | `pressure_rise` (filling with no inlet asked), `pressure_stuck` (not venting), `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus 10 % of the predicted changes |
 | watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
 
 On the first violation it latches a safe state until :meth:`Supervisor.reset`:
@@ -52,7 +52,7 @@ LEAK = 0.98
 #: it) cannot be held: a PMA losing air is emptied slowly with its antagonist (vent), one
 #: filling by itself is balanced by filling its antagonist (brace).
 SAFE_STATE_BY_CAUSE = {
-    "pressure_ceiling": "brace", "pressure_rise": "brace", "pressure_fall": "vent", "force_mismatch": "hold",
+    "pressure_ceiling": "brace", "pressure_rise": "brace", "pressure_stuck": "hold", "pressure_fall": "vent", "force_mismatch": "hold",
     "knee_soft_limit": "hold", "knee_velocity_limit": "hold", "cable_torque_limit": "hold",
     "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold", "encoder_velocity_mismatch": "hold",
     "controller_exception": "hold", "controller_missed_tick": "hold", "controller_late_tick": "hold",
@@ -142,6 +142,7 @@ class Supervisor:
         self._prediction: tuple[float, float] | None = None
         self._frozen_since = self._disagreement = 0.0
         self._runaway: int | None = None  # the PMA whose pressure rose beyond the model
+        self._sent: tuple[float, float] = (0.0, 0.0)  # the duties of the last tick
         self._strikes = {"force": [0, 0]}
         window = self.settings.pressure_window
         self._residuals = ([0.0] * window, [0.0] * window)
@@ -243,8 +244,11 @@ class Supervisor:
                 residuals[slot], changes[slot] = pressure - predicted, abs(predicted - last[2 + k])
                 total = sum(residuals)  # telescopes: the measurement noise does not add up
                 if abs(total) > s.pressure_tolerance + 0.1 * sum(changes):
-                    self._runaway = k if total > 0.0 else None
-                    self._trip(t, "pressure_rise" if total > 0.0 else "pressure_fall", (("pma", float(k)), ("pressure_bar", pressure),
+                    # filling by itself (rising with no inlet asked) vs a valve that does not vent
+                    filling = total > 0.0 and pressure > last[2 + k] and self._sent[k] <= 0.0
+                    self._runaway = k if filling else None
+                    cause = "pressure_fall" if total < 0.0 else ("pressure_rise" if filling else "pressure_stuck")
+                    self._trip(t, cause, (("pma", float(k)), ("pressure_bar", pressure),
                                                         ("predicted_bar", predicted), ("window_residual_bar", total)))
             self._tick += 1
 
@@ -304,6 +308,7 @@ class Supervisor:
             self._last = self._prediction = None
             return
         self._last = (knee, velocity, p0, p1)
+        self._sent = duties
         self._prediction = (self._predict(0, p0, knee, velocity, duties[0]),
                             self._predict(1, p1, knee, velocity, duties[1]))
 
