@@ -65,7 +65,8 @@ def make_supervisor(scenario: Scenario, sample_time: float) -> Supervisor | None
     if not scenario.safety.enabled:
         return None
     nominal = scenario.nominal
-    return Supervisor(scenario.safety, nominal, sample_time, (nominal.valve_area_max,) * 2)
+    return Supervisor(scenario.safety, nominal, sample_time, (nominal.valve_area_max,) * 2,
+                      knee_noise=scenario.sensors.knee.noise_std)
 
 
 def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | None = None,

@@ -122,8 +122,12 @@ class Supervisor:
     """One run's supervisor (mutable: latch, last readings, events). Plain floats per tick."""
 
     def __init__(self, settings: SafetySettings, nominal: TwinParams, sample_time: float,
-                 valve_areas: tuple[float, float], leak_areas: tuple[float, float] = (0.0, 0.0)) -> None:
+                 valve_areas: tuple[float, float], leak_areas: tuple[float, float] = (0.0, 0.0),
+                 knee_noise: float = 0.0) -> None:
         self.settings = s = settings
+        # the encoder's datasheet noise (1 sigma, rad) widens its checks: 6 sigma of a difference
+        self._jump_tolerance = s.jump_tolerance + 6.0 * math.sqrt(2.0) * knee_noise
+        self._encoder_tolerance = s.frozen_tolerance + 6.0 * math.sqrt(2.0) * knee_noise
         self.sample_time = float(sample_time)
         self._air = nominal.pneumatics()
         self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
@@ -214,15 +218,15 @@ class Supervisor:
         if last is not None:
             moved = knee - last[0]
             expected = 0.5 * (velocity + last[1]) * self.sample_time
-            if abs(moved - expected) > s.jump_tolerance:
+            if abs(moved - expected) > self._jump_tolerance:
                 self._trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last[0]),
                                                ("expected_motion_rad", expected)))
             # leaky sums (time constant LEAK_TICKS ticks): sensor noise stays bounded, a fault builds up
             self._frozen_since = (self._frozen_since * LEAK + expected) if moved == 0.0 else 0.0
-            if abs(self._frozen_since) > s.frozen_tolerance:
+            if abs(self._frozen_since) > self._encoder_tolerance:
                 self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
             self._disagreement = self._disagreement * LEAK + (moved - expected)
-            if abs(self._disagreement) > s.frozen_tolerance:
+            if abs(self._disagreement) > self._encoder_tolerance:
                 self._trip(t, "encoder_velocity_mismatch", (("knee_rad", knee),
                                                             ("disagreement_rad", self._disagreement)))
         initial, radius = self._eq14
