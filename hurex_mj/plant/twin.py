@@ -39,19 +39,19 @@ import mujoco
 import numpy as np
 
 from hurex_mj.core.fields import FieldError, InputError, check_number
-from hurex_mj.core.units import EQ14_OFFSET_RAD, LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.core.units import EQ14_OFFSET_RAD, LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR
 from hurex_mj.physics import mckibben
-from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.layout import HEADER_SIZE, MUSCLES
+from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, MUSCLES
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native_callbacks import NativeCallbacks, choose_backend, parameter_words
 from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
+from hurex_mj.plant.truth import TwinTruth
 from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 
 #: Gauge pressure of both PMAs after a reset without pressures, bar (capped at the supply).
@@ -71,7 +71,7 @@ def _muscle(muscle: str | McKibbenParams) -> McKibbenParams | None:
     return None if muscle == "eq10" else McKibbenParams()
 
 
-class KneeTwin:
+class KneeTwin(TwinTruth):
     """The HuREx knee twin.
 
     ``KneeTwin()`` is the nominal device; keyword overrides change parameters
@@ -145,7 +145,8 @@ class KneeTwin:
             raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
             check_number(f"pressures_bar[{k}]", value, 0.0, p.supply_pressure_bar, "bar gauge")
-        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_resetData(self.model, self.data)  # also clears the fault words
+        self._cable_faults = False
         self._impossible = None
         idx = self.indices
         hip_angle, hip_velocity, _ = self._callbacks.hip.state(0.0)
@@ -246,114 +247,17 @@ class KneeTwin:
             self._callbacks.step_missed = missed
             raise
 
-    # ---- ground truth ----
-    @property
-    def time(self) -> float:
-        return float(self.data.time)
+    def set_fault_words(self, words: Sequence[float]) -> None:
+        """Write the plant-fault words both callback backends read (the order of
+        :data:`hurex_mj.plant.layout.FAULT_WORDS`: supply drop Pa, inlet stuck (2), exhaust
+        stuck (2), extra leak m^2 (2), cable slack m (2), cable broken (2); 0 = no fault).
+        Cleared by :meth:`reset`; :mod:`hurex_mj.plant.faults` computes them."""
+        user = self.data.userdata
+        for adr, value in zip(FAULT_WORDS, words):
+            user[adr] = value
+        self._cable_faults = any(words[7:11])
 
-    @property
-    def knee(self) -> float:
-        return self.physics.knee_angle()
-
-    @property
-    def knee_velocity(self) -> float:
-        return self.physics.knee_velocity()
-
-    @property
-    def hip(self) -> float:
-        return self.physics.hip_angle()
-
-    @property
-    def hip_velocity(self) -> float:
-        return self.physics.hip_velocity()
-
-    @property
-    def pressures_pa(self) -> np.ndarray:
-        return self.physics.pressures_pa()
-
-    @property
-    def pressures_bar(self) -> np.ndarray:
-        sample = self.truth_sample()
-        return np.array((sample[6], sample[7]))
-
-    @property
-    def cable_forces(self) -> np.ndarray:
-        """Cable tensions, N: the inverse of eq 10 at the current pressures and contractions.
-
-        The same law the actuator callbacks apply, evaluated from the state rather than read
-        from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
-        callbacks (which would leave MuJoCo's default gain 1 in ``actuator_force``).
-        """
-        sample = self.truth_sample()
-        return np.array((sample[4], sample[5]))
-
-    @property
-    def contractions(self) -> np.ndarray:
-        """PMA contractions, m, eq 14 at the current knee angle.
-
-        From qpos rather than ``actuator_length``: after ``mj_step`` the latter still
-        holds the lengths at the start of the step (MuJoCo computes them before it
-        integrates), one timestep behind the pressures in ``act``.
-        """
-        return np.array(self._contractions(float(self.data.qpos[self.indices.knee_qpos])))
-
-    def _contractions(self, knee: float) -> tuple[float, float]:
-        """Eq 14 in floats, the operations of :func:`hurex_mj.physics.pma.contraction_from_knee`."""
-        initial, radius, offset = self._eq14
-        return initial + radius * (knee + offset), initial + radius * (offset - knee)
-
-    def truth_sample(self) -> tuple[float, float, float, float, float, float, float, float]:
-        """The ground truth as plain floats, cheaply: (time s, knee rad, knee velocity rad/s,
-        hip rad, cable forces N (flexor, extensor), pressures bar gauge (flexor, extensor))."""
-        d, idx = self.data, self.indices
-        knee = float(d.qpos[idx.knee_qpos])
-        c0, c1 = self._contractions(knee)
-        act, atmosphere = d.act, self.params.atmosphere_pa
-        p0 = (float(act[idx.pma_pressure[0]]) - atmosphere) / PA_PER_BAR
-        p1 = (float(act[idx.pma_pressure[1]]) - atmosphere) / PA_PER_BAR
-        if self.muscle is None:
-            f0, f1 = float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1))
-        else:
-            f0, f1 = (self.muscle.force(c, p * PA_PER_BAR, tuple(float(act[j]) for j in states))
-                      for c, p, states in ((c0, p0, idx.pma_hysteresis[0]), (c1, p1, idx.pma_hysteresis[1])))
-        return (float(d.time), knee, float(d.qvel[idx.knee_dof]), float(d.qpos[idx.hip_qpos]), f0, f1, p0, p1)
-
-    @property
-    def hysteresis_states(self) -> np.ndarray:
-        """The physical muscle's Maxwell-slip states per PMA, shape (2, 3) in [-1, 1]
-        (:mod:`hurex_mj.physics.mckibben`); shape (2, 0) with eq 10."""
-        act, states = self.data.act, self.indices.pma_hysteresis
-        return np.array([[act[j] for j in states[0]], [act[j] for j in states[1]]]).reshape(2, len(states[0]))
-
-    @property
-    def duties(self) -> np.ndarray:
-        """The duties being applied (after clipping)."""
-        return self.physics.duties()
-
-    @property
-    def air_used_per_pma(self) -> np.ndarray:
-        """Air drawn from the supply by each PMA since reset, kg (net of back-flow)."""
-        return self.physics.air_in_kg()
-
-    @property
-    def air_used(self) -> float:
-        """Air drawn from the supply since reset, kg."""
-        act, (a0, a1) = self.data.act, self.indices.pma_air_in
-        return float(act[a0]) + float(act[a1])
-
-    @property
-    def air_exhausted_per_pma(self) -> np.ndarray:
-        """Air vented to atmosphere by each PMA since reset, kg."""
-        return self.physics.air_out_kg()
-
-    @property
-    def air_exhausted(self) -> float:
-        return float(self.air_exhausted_per_pma.sum())
-
-    @property
-    def hip_trajectory(self) -> Trajectory:
-        return self._callbacks.hip
-
+    # ---- ground truth (the accessors are TwinTruth's) ----
     def truth(self) -> Measurement:
         """The ground truth in the layout of a measurement."""
         t, knee, knee_velocity, hip, f0, f1, p0, p1 = self.truth_sample()

@@ -33,6 +33,7 @@ from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import SensorSpec
 from hurex_mj.sim import schema, tables
 from hurex_mj.sim.schema import RunSettings
+from hurex_mj.sim.supervisor import SafetySettings
 from hurex_mj.sim.tables import ScenarioError
 from hurex_mj.tasks.references import make_reference as make_named_reference
 
@@ -42,7 +43,11 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "order", "reference", "nominal", "plant", "sensors", "valves",
-                  "patient", "disturbance", "run", "controller")
+                  "patient", "disturbance", "faults", "safety", "run", "controller")
+
+
+#: The shipped fault set's folder under the scenario folder (one scenario per fault).
+FAULT_FOLDER = "faults"
 
 
 class DeprecatedKeyWarning(FutureWarning):
@@ -81,6 +86,8 @@ class Scenario:
     order: int = schema.DEFAULT_ORDER
     #: The plant's PMA law (``[plant] muscle``): "eq10" or "physical".
     muscle: str = "eq10"
+    faults: tuple[Any, ...] = ()
+    safety: SafetySettings = field(default_factory=SafetySettings)
 
     def options_for(self, controller: str) -> dict[str, Any]:
         """Controller options: the [controller] table's common keys, then [controller.<name>]."""
@@ -88,8 +95,9 @@ class Scenario:
 
     @property
     def set_name(self) -> str:
-        """"paper" for a scenario tagged `paper`, else "extended" (beyond the paper)."""
-        return "paper" if "paper" in self.tags else "extended"
+        """"paper" for a scenario tagged `paper`, "faults" for one tagged `faults`, else
+        "extended" (beyond the paper)."""
+        return "paper" if "paper" in self.tags else ("faults" if "faults" in self.tags else "extended")
 
     @property
     def role(self) -> str | None:
@@ -100,8 +108,9 @@ class Scenario:
 # ---- locating and loading ----
 
 def shipped_scenarios() -> list[Path]:
-    """The scenario files shipped with the package, sorted by name."""
-    return sorted(scenario_dir().glob("*.toml"))
+    """The scenario files shipped with the package, sorted by name (the fault set of
+    ``faults/`` after the others)."""
+    return sorted(scenario_dir().glob("*.toml")) + sorted((scenario_dir() / FAULT_FOLDER).glob("*.toml"))
 
 
 def tagged(tag: str) -> list[Scenario]:
@@ -120,9 +129,10 @@ def resolve(spec: str | Path) -> Path:
         return path
     looks_like_path = path.suffix == ".toml" or len(path.parts) > 1
     if len(path.parts) == 1:
-        shipped = scenario_dir() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
-        if shipped.is_file():
-            return shipped
+        for folder in (scenario_dir(), scenario_dir() / FAULT_FOLDER):
+            shipped = folder / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
+            if shipped.is_file():
+                return shipped
     names = ", ".join(p.stem for p in shipped_scenarios())
     what = f"scenario file {spec}" if looks_like_path else f"scenario {spec!r}"
     raise MissingInput(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")
@@ -182,6 +192,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
             valve_area_scale=valves.get("area_scale", (1.0, 1.0)), valve_leak_area=valves.get("leak_area", (0.0, 0.0)),
             disturbances=tables.patient_table(data) + tables.disturbance_tables(data.get("disturbance", [])), run=run,
             controller_options=tables.controller_table(tables.table(data, "controller")),
+            faults=tables.fault_tables(data.get("faults", [])), safety=tables.safety_table(tables.table(data, "safety")),
             source=source, text=text, deprecations=tuple(notes), muscle=muscle)
     except FieldError as exc:
         raise _error(exc) from None
@@ -239,6 +250,10 @@ def check_buildable(scenario: Scenario) -> None:
     if duration > LONGEST_RUN_S:
         raise ScenarioError(f"{where}: the run would last {duration:g} s, longer than the longest run, "
                             f"{LONGEST_RUN_S:g} s; set [run] duration_s", key=where)
+    for k, fault in enumerate(scenario.faults):
+        if fault.start >= duration:
+            raise ScenarioError(f"faults[{k}].start_s = {fault.start:g} s is outside the allowed range "
+                                f"[0, {duration:g}) s: the run lasts {duration:g} s", key=f"faults[{k}].start_s")
     start = reference.sample(0.0)
     patients = [d for d in scenario.disturbances if isinstance(d, PatientKnee)]
     if patients:
