@@ -19,15 +19,20 @@ worker died (Ray's own `max_retries`); a task still lost is reported the same wa
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
+import os
+import tempfile
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, Iterator, Protocol, Sequence
 
+import hurex_mj
 from hurex_mj.analysis.metrics import compute_metrics
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import run_scenario
@@ -95,8 +100,9 @@ class Backend(Protocol):
 
 
 def _groups(tasks: Sequence[Task], size: int, workers: int = 1) -> list[list[Task]]:
-    """Groups of at most `size` tasks, small enough that every one of `workers` gets one."""
-    size = max(1, min(size, -(-len(tasks) // max(1, workers))))
+    """Groups of at most `size` tasks, small enough that each of `workers` gets several (results
+    arrive, and an interruption loses, a group at a time)."""
+    size = max(1, min(size, -(-len(tasks) // (4 * max(1, workers)))))  # four groups per worker at least
     return [list(tasks[k:k + size]) for k in range(0, len(tasks), size)]
 
 
@@ -156,11 +162,12 @@ class RayBackend:
         ray = import_ray()
         started = not ray.is_initialized()
         if started:
-            if self.address:
-                ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
-            else:
-                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False,
-                         logging_level=logging.WARNING)
+            with _outside_a_checkout():
+                if self.address:
+                    ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
+                else:
+                    ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False,
+                             logging_level=logging.WARNING)
         remote = ray.remote(num_cpus=1)(self.runner)
         capacity = max(1, int(ray.cluster_resources().get("CPU", self.workers)))
         queue = iter(_groups(tasks, self.group_size, capacity))
@@ -187,6 +194,24 @@ class RayBackend:
                 ray.cancel(ref, force=True)
             if started:
                 ray.shutdown()
+
+
+@contextlib.contextmanager
+def _outside_a_checkout() -> Iterator[None]:
+    """Ray puts the driver's working folder first on its workers' import path: run from a
+    source checkout, its ``hurex_mj/`` folder would shadow the installed package (which maps
+    ``controllers/`` and ``scenarios/`` into it). So Ray starts from the temporary folder
+    when the working folder holds a ``hurex_mj`` that is not the one imported here."""
+    here = Path.cwd()
+    package = Path(hurex_mj.__file__).resolve().parent
+    if not (here / "hurex_mj").is_dir() or (here / "hurex_mj").resolve() == package:
+        yield
+        return
+    os.chdir(tempfile.gettempdir())
+    try:
+        yield
+    finally:
+        os.chdir(here)
 
 
 def import_ray() -> Any:

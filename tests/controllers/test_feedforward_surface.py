@@ -8,7 +8,7 @@ from hurex_mj.controllers import make_controller
 from hurex_mj.core.fields import FieldError
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.plant.twin import KneeTwin
-from hurex_mj.sim.scenario import ScenarioError, load_scenario, parse
+from hurex_mj.sim.scenario import ScenarioError, load_scenario
 from hurex_mj.tasks.references import make_reference
 
 
@@ -53,7 +53,8 @@ def test_the_shipped_identified_scenario_carries_a_surface():
     assert len(surface) == 7 and tuple(surface) != kernel.EQ10
 
 
-def test_a_scenario_rejects_a_bad_surface_naming_the_key():
-    data = {"reference": {"kind": "sine"}, "controller": {"ff_pid": {"eq10_coefficients": [1.0, 2.0, 3.0]}}}
+def test_a_scenario_rejects_a_bad_surface_naming_the_key(tmp_path):
+    path = tmp_path / "bad_surface.toml"
+    path.write_text('[reference]\nkind = "sine"\n[controller.ff_pid]\neq10_coefficients = [1.0, 2.0, 3.0]\n')
     with pytest.raises(ScenarioError, match="eq10_coefficients"):
-        parse(data)
+        load_scenario(path)

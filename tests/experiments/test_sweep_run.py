@@ -194,7 +194,7 @@ def test_a_killed_worker_loses_no_finished_run(tmp_path: Path) -> None:
     out = tmp_path / "out"
     command = [sys.executable, "-m", "hurex_mj", "sweep", str(spec_path), "--out", str(out), "--workers", "2"]
     env = {**os.environ, "MUJOCO_GL": "egl"}
-    sweep = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=env)
+    sweep = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)  # not the checkout
     try:
         deadline = time.monotonic() + 120
         while len(list((out / "cases").glob("*.json"))) < 2 and time.monotonic() < deadline:
@@ -210,7 +210,7 @@ def test_a_killed_worker_loses_no_finished_run(tmp_path: Path) -> None:
     assert "worker process died" in stderr and "run the same command again" in stderr
     kept = {p.name: p.read_text() for p in (out / "cases").glob("*.json")}
     assert 2 <= len(kept) < 30
-    again = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300)
+    again = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert f"ran {30 - len(kept)}, reused {len(kept)}" in again.stderr
     assert all((out / "cases" / name).read_text() == text for name, text in kept.items())

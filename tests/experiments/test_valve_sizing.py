@@ -15,6 +15,8 @@ base = "gait_walking"
 controllers = ["ff_pid"]
 [scenario.reference]
 cycles = 1.0
+[scenario.safety]
+enabled = false
 [design]
 kind = "grid"
 [[axis]]
