@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import ctypes
+import threading
 from pathlib import Path
 from typing import Sequence
 
@@ -145,7 +146,55 @@ class TwinBatch:
         for future in futures:
             future.result()
 
+    def background(self) -> "Background":
+        """A worker thread that steps rows of this batch while this thread does other work,
+        without the GIL at any point (so it starts at once); use as a context manager."""
+        return Background(self)
+
     def callbacks(self):
         """The native callbacks installed for the block (one twin's block serves them all:
         the compiled callbacks read each model's own parameters)."""
         return self.twins[0].callbacks()
+
+
+class Background:
+    """One worker thread spinning in compiled code (:func:`hurex_mj.plant.native_impl.spin_worker`):
+    ``start(rows)`` hands it rows to advance, ``wait()`` returns when they are done.
+
+    A thread pool hands work over through the GIL, which the thread doing Python work
+    holds: the worker would start a Python switch interval late, often after that work is
+    done. This one never needs the GIL; it holds its core while it waits.
+    """
+
+    def __init__(self, batch: TwinBatch) -> None:
+        from hurex_mj.plant.native_impl import spin_worker  # numba, as the batch's stepper
+
+        self._batch = batch
+        self._control = np.zeros(3, dtype=np.int64)
+        self._rows = np.zeros(len(batch.twins), dtype=np.int64)
+        self._job = 0
+        self._thread = threading.Thread(
+            target=spin_worker, daemon=True,
+            args=(np.uint64(self._control.ctypes.data), np.uint64(batch._mj_step), batch._models, batch._datas,
+                  batch._steps, self._rows))
+
+    def __enter__(self) -> "Background":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._control[0] = -1
+        self._thread.join()
+
+    def start(self, rows: np.ndarray) -> None:
+        """Advance `rows` (their begin() done) on the worker."""
+        self._rows[:len(rows)] = rows
+        self._control[1] = len(rows)
+        self._job += 1
+        self._control[0] = self._job  # last: the worker reads the rows after it sees the job
+
+    def wait(self) -> None:
+        """Until the worker has taken every step of the last start()."""
+        control, job = self._control, self._job
+        while control[2] != job:
+            pass

@@ -332,3 +332,45 @@ def step_many(mj_step, models, datas, steps):
     for k in range(models.shape[0]):
         for _ in range(steps[k]):
             _call_step(mj_step, models[k], datas[k])
+
+
+@intrinsic
+def _load_acquire(typingctx, address):
+    """An int64 read that compiled code re-reads every time (atomic, acquire)."""
+    def codegen(context, builder, signature, args):
+        pointer = builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+        return builder.load_atomic(pointer, "acquire", 8)
+    return types.int64(types.uint64), codegen
+
+
+@intrinsic
+def _store_release(typingctx, address, value):
+    def codegen(context, builder, signature, args):
+        pointer = builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+        builder.store_atomic(args[1], pointer, "release", 8)
+        return context.get_dummy_value()
+    return types.void(types.uint64, types.int64), codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def spin_worker(control, mj_step, models, datas, steps, rows):
+    """Step twins on request without ever taking the GIL, until told to stop.
+
+    `control` is the address of three int64 words: [job, count, done]. A new job number
+    in ``job`` (any value but the last one seen; -1 stops) asks for ``steps[r]`` mj_step
+    calls on each of the first ``count`` rows of `rows`; the job number is written to
+    ``done`` when they are taken. Waiting is a spin: a worker that waits holds its core.
+    """
+    seen = numba.int64(0)
+    while True:
+        job = _load_acquire(control)
+        if job == -1:
+            return
+        if job != seen:
+            count = _load_acquire(control + numba.uint64(8))
+            for j in range(count):
+                r = rows[j]
+                for _ in range(steps[r]):
+                    _call_step(mj_step, models[r], datas[r])
+            seen = job
+            _store_release(control + numba.uint64(16), job)

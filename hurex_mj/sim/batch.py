@@ -4,13 +4,14 @@
 :func:`hurex_mj.sim.runner.run` gives for it alone, bit for bit (each twin keeps its own
 state; only the physics calls are batched). With two or more threads the twins are split
 into two groups that alternate: while one group's physics runs on the worker threads
-without the GIL, this thread runs the other group's sensors, controllers and logs, so the
-Python work and the physics overlap.
+(spinning in compiled code, never taking the GIL: :class:`hurex_mj.plant.batch.Background`),
+this thread runs the other group's sensors, controllers and logs, so the Python work and
+the physics overlap.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
+import contextlib
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -76,14 +77,15 @@ def run_lockstep(runs: Sequence[LoopSpec], threads: int = 1, progress: Callable[
             later = _decide(loops, second, batch, period, failures)
             batch.advance_parallel(later)  # the second group starts one half-tick ahead
             sooner = _decide(loops, first, batch, period, failures)
-            with concurrent.futures.ThreadPoolExecutor(1) as worker:
+            with contextlib.ExitStack() as stack:
+                workers = [stack.enter_context(batch.background()) for _ in range(threads - 1)]
                 while len(sooner) or len(later):
-                    physics = worker.submit(batch.advance_parallel_workers, sooner)
-                    later = post(later)
-                    physics.result()
-                    physics = worker.submit(batch.advance_parallel_workers, later)
+                    _start(workers, sooner)  # one group's physics on the workers ...
+                    later = post(later)  # ... while this thread runs the other group's Python
+                    _wait(workers)
+                    _start(workers, later)
                     sooner = post(sooner)
-                    physics.result()
+                    _wait(workers)
                     tick += 1
                     _report(progress, tick, total)
     if progress is not None:
@@ -91,6 +93,16 @@ def run_lockstep(runs: Sequence[LoopSpec], threads: int = 1, progress: Callable[
     if failures and errors == "raise":
         raise failures[min(failures)]
     return [failures[k] if k in failures else loop.run_log() for k, loop in enumerate(loops)]
+
+
+def _start(workers: list, rows: np.ndarray) -> None:
+    for worker, part in zip(workers, np.array_split(rows, len(workers))):
+        worker.start(part)
+
+
+def _wait(workers: list) -> None:
+    for worker in workers:
+        worker.wait()
 
 
 def _report(progress: Callable[[float], None] | None, tick: int, total: int) -> None:
