@@ -93,8 +93,9 @@ def cache_folder() -> Path:
 
 
 #: The source files the compiled callbacks are made of, relative to the hurex_mj package.
-_SOURCES = ("plant/native_impl.py", "plant/native_records.py", "plant/native_struct.py", "plant/layout.py",
-            "physics/pneumatic_kernel.py", "physics/mckibben.py", "core/units.py")
+_SOURCES = ("plant/native_impl.py", "plant/native_memory.py", "plant/native_records.py", "plant/native_struct.py",
+            "plant/layout.py", "physics/pneumatic_kernel.py", "physics/mckibben.py", "core/units.py",
+            "core/interpolation.py")
 _PACKAGE = Path(__file__).resolve().parent.parent
 
 

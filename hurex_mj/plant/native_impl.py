@@ -15,14 +15,22 @@ Importing this module imports numba (the native backend's dependency).
 from __future__ import annotations
 
 import numba
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic, register_jitable
+from numba.extending import register_jitable
 
 from hurex_mj.core.units import PERCENT_PER_M
 from hurex_mj.physics import mckibben as _mckibben
 from hurex_mj.physics import pneumatic_kernel as _kernel
 from hurex_mj.plant import layout as L
+from hurex_mj.plant.native_memory import (
+    _array,
+    _call_step,
+    _get,
+    _load_acquire,
+    _load_f64,
+    _load_u64,
+    _set,
+    _store_release,
+)
 from hurex_mj.plant.native_records import hip_state, load_torque
 from hurex_mj.plant.native_struct import Offsets
 
@@ -54,45 +62,6 @@ QFRC_APPLIED, QFRC_PASSIVE = _FIELDS.index("data_qfrc_applied"), _FIELDS.index("
 QFRC_BIAS, MASS = _FIELDS.index("data_qfrc_bias"), _FIELDS.index("data_M")
 LENGTH, VELOCITY = _FIELDS.index("data_actuator_length"), _FIELDS.index("data_actuator_velocity")
 USERDATA = _FIELDS.index("data_userdata")
-
-
-# ---- raw memory access ----
-@intrinsic
-def _load_f64(typingctx, address):
-    def codegen(context, builder, signature, args):
-        return builder.load(builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
-    return types.float64(types.uint64), codegen
-
-
-@intrinsic
-def _store_f64(typingctx, address, value):
-    def codegen(context, builder, signature, args):
-        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
-        return context.get_dummy_value()
-    return types.void(types.uint64, types.float64), codegen
-
-
-@intrinsic
-def _load_u64(typingctx, address):
-    def codegen(context, builder, signature, args):
-        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
-    return types.uint64(types.uint64), codegen
-
-
-@_jit
-def _array(struct, offset):
-    """Address of the first element of the array whose pointer sits at `offset` in the struct."""
-    return _load_u64(struct + numba.uint64(offset))
-
-
-@_jit
-def _get(array, index):
-    return _load_f64(array + numba.uint64(8 * index))
-
-
-@_jit
-def _set(array, index, value):
-    _store_f64(array + numba.uint64(8 * index), value)
 
 
 @_jit
@@ -314,42 +283,12 @@ def hip_torque(p, d, off, t, knee_torque):
 
 
 # ---- stepping many twins without the GIL (hurex_mj.plant.batch) ----
-@intrinsic
-def _call_step(typingctx, function, model, data):
-    """Call ``void f(const mjModel*, mjData*)`` at address `function` (MuJoCo's mj_step)."""
-    def codegen(context, builder, signature, args):
-        pointer = ir.IntType(8).as_pointer()
-        kind = ir.FunctionType(ir.VoidType(), [pointer, pointer])
-        target = builder.inttoptr(args[0], kind.as_pointer())
-        builder.call(target, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
-        return context.get_dummy_value()
-    return types.void(types.uint64, types.uint64, types.uint64), codegen
-
-
 @numba.njit(cache=True, nogil=True)
 def step_many(mj_step, models, datas, steps):
     """``steps[k]`` calls of mj_step (its address) on each (models[k], datas[k]); runs without the GIL."""
     for k in range(models.shape[0]):
         for _ in range(steps[k]):
             _call_step(mj_step, models[k], datas[k])
-
-
-@intrinsic
-def _load_acquire(typingctx, address):
-    """An int64 read that compiled code re-reads every time (atomic, acquire)."""
-    def codegen(context, builder, signature, args):
-        pointer = builder.inttoptr(args[0], ir.IntType(64).as_pointer())
-        return builder.load_atomic(pointer, "acquire", 8)
-    return types.int64(types.uint64), codegen
-
-
-@intrinsic
-def _store_release(typingctx, address, value):
-    def codegen(context, builder, signature, args):
-        pointer = builder.inttoptr(args[0], ir.IntType(64).as_pointer())
-        builder.store_atomic(args[1], pointer, "release", 8)
-        return context.get_dummy_value()
-    return types.void(types.uint64, types.int64), codegen
 
 
 @numba.njit(cache=True, nogil=True)

@@ -12,25 +12,14 @@ from __future__ import annotations
 import math
 
 import numba
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
+from numba.extending import register_jitable
 
+from hurex_mj.core.interpolation import hermite_segment
 from hurex_mj.plant import layout as L
+from hurex_mj.plant.native_memory import _get
 
 _jit = numba.njit(cache=True, nogil=True)
-
-
-@intrinsic
-def _load_f64(typingctx, address):
-    def codegen(context, builder, signature, args):
-        return builder.load(builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
-    return types.float64(types.uint64), codegen
-
-
-@_jit
-def _get(array, index):
-    return _load_f64(array + numba.uint64(8 * index))
+register_jitable(hermite_segment)  # compiled from its own source, as the Python trajectory calls it
 
 
 # ---- hip trajectory and knee loads, from their records (layout.hip_record / load_records) ----
@@ -83,17 +72,8 @@ def _sampled_state(p, start, t):
     i = j - 1
     h = _get(p, times + i + 1) - _get(p, times + i)
     s = (t - _get(p, times + i)) / h
-    p0, p1 = _get(p, angles + i), _get(p, angles + i + 1)
-    m0, m1 = _get(p, slopes + i) * h, _get(p, slopes + i + 1) * h
-    s2 = s * s  # products, as the Python trajectory computes them (a pow call may be simplified)
-    s3 = s2 * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-    d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
-    a00, a10, a01, a11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
-    angle = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
-    velocity = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
-    acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / (h * h)
-    return angle, velocity, acceleration
+    return hermite_segment(s, h, _get(p, angles + i), _get(p, angles + i + 1), _get(p, slopes + i) * h,
+                           _get(p, slopes + i + 1) * h)
 
 
 @_jit

@@ -17,6 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from hurex_mj.core.fields import InputError, check_number
+from hurex_mj.core.interpolation import hermite_segment
 from hurex_mj.plant import layout
 from hurex_mj.plant.hip import Constant, Trajectory
 
@@ -131,16 +132,7 @@ class Sampled:
         i = int(np.searchsorted(times, t)) - 1
         h = times[i + 1] - times[i]
         s = (t - times[i]) / h
-        p0, p1, m0, m1 = angles[i], angles[i + 1], slopes[i] * h, slopes[i + 1] * h
-        s2 = s * s  # products, not powers: the compiled hip drive computes the same floats
-        s3 = s2 * s
-        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-        d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
-        a00, a10, a01, a11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
-        angle = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
-        velocity = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
-        acceleration = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / (h * h)
-        return angle, velocity, acceleration
+        return hermite_segment(s, h, angles[i], angles[i + 1], slopes[i] * h, slopes[i + 1] * h)
 
 
 @dataclass(frozen=True)
