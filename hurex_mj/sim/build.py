@@ -67,7 +67,8 @@ def make_supervisor(scenario: Scenario, sample_time: float) -> Supervisor | None
         return None
     nominal = scenario.nominal
     return Supervisor(scenario.safety, nominal, sample_time, (nominal.valve_area_max,) * 2,
-                      knee_noise=scenario.sensors.knee.noise_std)
+                      knee_noise=scenario.sensors.knee.noise_std,
+                      pressure_noise=scenario.sensors.pressures_bar.noise_std)
 
 
 def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | None = None,

@@ -123,11 +123,14 @@ class Supervisor:
 
     def __init__(self, settings: SafetySettings, nominal: TwinParams, sample_time: float,
                  valve_areas: tuple[float, float], leak_areas: tuple[float, float] = (0.0, 0.0),
-                 knee_noise: float = 0.0) -> None:
+                 knee_noise: float = 0.0, pressure_noise: float = 0.0) -> None:
         self.settings = s = settings
         # the encoder's datasheet noise (1 sigma, rad) widens its checks: 6 sigma of a difference
         self._jump_tolerance = s.jump_tolerance + 6.0 * math.sqrt(2.0) * knee_noise
         self._encoder_tolerance = s.frozen_tolerance + 6.0 * math.sqrt(2.0) * knee_noise
+        # the pressure window's residual telescopes to the difference of two readings: the
+        # pressure sensors' noise (1 sigma, bar) widens it by 6 sigma of that difference
+        self._pressure_tolerance = s.pressure_tolerance + 6.0 * math.sqrt(2.0) * pressure_noise
         self.sample_time = float(sample_time)
         self._air = nominal.pneumatics()
         self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
@@ -247,7 +250,7 @@ class Supervisor:
                 residuals, changes = self._residuals[k], self._changes[k]
                 residuals[slot], changes[slot] = pressure - predicted, abs(predicted - last[2 + k])
                 total = sum(residuals)  # telescopes: the measurement noise does not add up
-                if abs(total) > s.pressure_tolerance + 0.1 * sum(changes):
+                if abs(total) > self._pressure_tolerance + 0.1 * sum(changes):
                     # filling by itself (rising with no inlet asked) vs a valve that does not vent
                     filling = total > 0.0 and pressure > last[2 + k] and self._sent[k] <= 0.0
                     self._runaway = k if filling else None
