@@ -135,17 +135,6 @@ class TwinBatch:
             raise RuntimeError("a batch steps only inside `with batch.callbacks():` with the compiled callbacks "
                                "installed (other callbacks are installed: a Python one cannot run without the GIL)")
 
-    def advance_parallel_workers(self, rows: np.ndarray) -> None:
-        """advance() with the rows split over the worker threads only (this thread is busy
-        with other work meanwhile); with one thread, on this thread."""
-        if self._pool is None or self.threads < 3 or len(rows) < 2:
-            self.advance(rows)
-            return
-        parts = np.array_split(rows, self.threads - 1)
-        futures = [self._pool.submit(self.advance, part) for part in parts]
-        for future in futures:
-            future.result()
-
     def background(self) -> "Background":
         """A worker thread that steps rows of this batch while this thread does other work,
         without the GIL at any point (so it starts at once); use as a context manager."""

@@ -74,20 +74,10 @@ _OPEN: list["PneumaticCallbacks"] = []
 _BEFORE_TWINS: dict[str, Callable | None] = {}
 
 
-def open_twins() -> tuple["PneumaticCallbacks", ...]:
-    """The twins whose ``installed()`` block is open, innermost last."""
-    return tuple(_OPEN)
-
-
 def foreign_callbacks_open() -> bool:
     """Whether callbacks other than compiled ones are in play: the user's own (installed
     before the first open twin) or an open Python-backend twin's."""
     return any(cb is not None for cb in _BEFORE_TWINS.values()) or any(t.backend != "native" for t in _OPEN)
-
-
-def callbacks_before_twins() -> dict[str, Callable | None]:
-    """The callbacks that were installed before the first open twin's block."""
-    return dict(_BEFORE_TWINS)
 
 
 class KneeLoad(Protocol):

@@ -87,11 +87,11 @@ except ImportError as exc:  # an optional extra: say which
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import PA_PER_BAR
-from hurex_mj.physics.statics import holding_pressures_bar
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 from hurex_mj.sim.env import REWARD_SCALE_RAD
+from hurex_mj.sim.runner import reset_on_reference
 
 #: The id :func:`register_envs` registers.
 ENV_ID = "hurex_mj/Knee-v0"
@@ -139,7 +139,7 @@ class KneeGymEnv(gymnasium.Env):
         if options:
             raise InputError(f"options = {options!r}: KneeGymEnv.reset takes no options")
         twin_seed = seed if seed is not None else int(self.np_random.integers(_SEED_RANGE))
-        measurement = reset_on_reference_seeded(self.twin, self.reference, self.initial_mean_force, twin_seed)
+        measurement = reset_on_reference(self.twin, self.reference, self.initial_mean_force, seed=twin_seed)
         self._step_index = 0
         self._running = True
         self._last_observation = self._observation(measurement)
@@ -222,17 +222,6 @@ def observation_bounds(twin) -> tuple[np.ndarray, np.ndarray]:
         low[5:7] = -p.atmosphere_pa / PA_PER_BAR - step  # vacuum, gauge
         high[5:7] = p.supply_pressure_bar + p.overpressure_margin_bar + step
     return low, high
-
-
-def reset_on_reference_seeded(twin, reference, mean_force: float, seed: int):
-    """:func:`hurex_mj.sim.runner.reset_on_reference` with the sensor-noise seed `seed`:
-    the same pressures (those that hold the reference's initial angle at `mean_force` N,
-    clipped to [0, supply]); returns the first measurement."""
-    start = reference.sample(0.0)
-    pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
-                                      twin.muscle)
-    return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)),
-                      seed=seed)
 
 
 def register_envs() -> None:

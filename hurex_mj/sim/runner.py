@@ -31,14 +31,16 @@ class Reference(Protocol):
         ...
 
 
-def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float = DEFAULT_MEAN_FORCE_N):
+def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float = DEFAULT_MEAN_FORCE_N,
+                       seed: int | None = None):
     """Reset `twin` at rest at the reference's initial angle, with the pressures that hold
-    it statically at mean cable tension `mean_force` N (clipped to [0, supply]); returns
-    the first measurement."""
+    it statically at mean cable tension `mean_force` N (clipped to [0, supply]), the sensor
+    noise re-seeded with `seed` (None: the twin's own seed); returns the first measurement."""
     start = reference.sample(0.0)
     pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
                                       twin.muscle)
-    return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)))
+    return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)),
+                      seed=seed)
 
 
 def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
@@ -152,11 +154,6 @@ class ClosedLoop:
         self._truth = truth = self.twin.truth_sample()
         self._measurement = self._sensed(self.twin.measure_sample(truth))
         self._tick += 1
-
-    @property
-    def done(self) -> bool:
-        """Whether the last tick has been logged (or will be at the next decide)."""
-        return self._tick >= self.n_ticks
 
     def run_log(self) -> RunLog:
         log = self._log.run_log()
