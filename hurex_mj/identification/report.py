@@ -83,14 +83,15 @@ def plot_loops(path: Path, data: BenchData) -> None:
     """Hysteresis loops: contraction against pressure, rising and falling, per set point."""
     fig = Figure(figsize=(7, 5))
     ax = fig.subplots()
-    for point in np.unique(data.set_point)[::3]:
+    for n, point in enumerate(np.unique(data.set_point)[::3]):
         sel = data.set_point == point
+        colour = f"C{n % 10}"  # one colour per set point: its rising and falling sweeps are one loop
         for rising, style in ((True, "-"), (False, "--")):
             s = sel & (data.rising == rising)
-            ax.plot(data.pressure_bar[s], data.contraction_pct[s], style, lw=1,
-                    label=f"{point:g} {'rising' if rising else 'falling'}")
+            ax.plot(data.pressure_bar[s], data.contraction_pct[s], style, lw=1, color=colour,
+                    label=f"{point:g}" if rising else None)
     ax.set_xlabel("pressure (bar gauge)")
     ax.set_ylabel("contraction (%)")
     ax.set_title("bench sweeps (solid rising, dashed falling)")
-    ax.legend(fontsize=6, ncol=2)
+    ax.legend(fontsize=6, ncol=2, title="set load (N) or clamp (%)", title_fontsize=6)
     fig.savefig(path, dpi=120)
