@@ -33,6 +33,7 @@ _POSITIVE = dict(low=0.0, high=math.inf, low_open=True)
 
 VELOCITY_SOURCES = ("estimate", "sensor")
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
+REFERENCE_SHAPING = ("device", "off")
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,10 @@ class FeedbackGains:
     integral_gain: float = declare(100.0, Field("N m/(rad s)", 0.0, math.inf, _TUNED),
                                    "impedance integral gain K_i (0 = the paper's pure PD)")
     integral_limit: float = declare(20.0, Field("N m", 0.0, math.inf, _TUNED), "clamp of the integral torque")
+    integral_error_band: float = declare(
+        math.radians(1.0), Field("rad", 0.0, math.inf, "chosen: 1 deg, above every tracking error of the paper's "
+                                 "model-error cases, far below a step's transient error (impedance_pid)", low_open=True),
+        "the integral integrates the angle error clipped to +- this band")
     cocontraction_force: float = declare(DEFAULT_MEAN_FORCE_N, Field("N", 0.0, math.inf, "chosen: both cables in tension"),
                                          "mean cable tension F_n (must exceed min_force)")
     min_force: float = declare(30.0, Field("N", source="chosen: a cable never goes slack", **_POSITIVE),
@@ -64,6 +69,13 @@ class FeedbackGains:
     velocity_source: str = declare("estimate", Choice(VELOCITY_SOURCES),
                                    "knee velocity from the estimator or the sensor")
     anti_windup: str = declare("back_calculation", Choice(ANTI_WINDUP), "force PID integrator rule")
+    reference_shaping: str = declare("device", Choice(REFERENCE_SHAPING),
+                                     "bound the reference by the knee motion the nominal device can give "
+                                     "(controllers/shaping.py), or follow it as given")
+    shaping_velocity_scale: float = declare(
+        1.0, Field("-", 0.0, 1.0, "chosen: the model's limit holds the cable forces constant, so it is already "
+                   "below what the valves give a moving knee", low_open=True),
+        "fraction of the model's knee speed limit a shaped reference may use")
 
     def __getitem__(self, name: str) -> float:
         """``gains["stiffness"]``, the 0.1 dict interface (until 0.3): use the attribute."""
@@ -96,5 +108,5 @@ def valve_gain_factor(nominal: TwinParams) -> float:
     return REFERENCE_VALVE_AREA_M2 / float(nominal.valve_area_max)
 
 
-__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "gain_names", "REFERENCE_VALVE_AREA_M2",
+__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "REFERENCE_SHAPING", "gain_names", "REFERENCE_VALVE_AREA_M2",
            "valve_gain_factor"]

@@ -7,10 +7,24 @@ Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings o
    (kinematic information the trainer has, not a plant model), so a low bandwidth rejects
    encoder noise without lagging the motion. ``velocity_source="sensor"`` uses the
    measured knee velocity instead of omega_hat.
-2. **Impedance.** tau_d = K e + D (omega_d - omega_hat) + K_i int(e) dt, e = theta_d -
-   theta_hat, N m; the integral is clamped to +-``integral_limit`` (anti-windup). No
-   gravity compensation and no other model term: the baseline is model-free apart from
-   the co-contraction force, as in the paper.
+0. **Reference.** The reference is first bounded by the knee motion the nominal device can
+   give (:class:`~hurex_mj.controllers.shaping.ReferenceShaper`, ``reference_shaping``): a
+   step faster than the valves can move the air is followed as fast as they can, never
+   point by point. Every shipped reference but the walking-speed gait is within the
+   limits and passes unchanged.
+2. **Impedance.** tau_d = K e + D (omega_d - omega_hat) + K_i int(sat(e)) dt, e = theta_d -
+   theta_hat, N m; the integral integrates the error clipped to +-``integral_error_band``
+   and is clamped to +-``integral_limit`` (anti-windup). No gravity compensation and no
+   other model term: the baseline is model-free apart from the co-contraction force, as in
+   the paper.
+
+   *Why the band.* The integral is there for slow torque errors of the model, whose
+   tracking errors stay below a degree on every paper case; the band leaves those alone.
+   The error of a step's transient is the loop's lag, not a model error: integrated in
+   full it winds the integral up by the area of the lag, and the knee overshoots by that
+   area's torque over K (24 % on the 10 deg step with a 0.5 s rise, FF+PID 65 % with a
+   15 ms rise). Clipped, the integral grows at most K_i band per second while the error is
+   large, and any constant error is still removed (the clipped error keeps its sign).
 
    *Why an integral term* (the paper's impedance is a PD, ``integral_gain=0`` gives it):
    on this plant a PD cannot meet the issue's targets for the +-50 % mass cases and the
@@ -61,9 +75,10 @@ from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
 from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names, valve_gain_factor
 from hurex_mj.controllers.pid import PID
+from hurex_mj.controllers.shaping import ReferenceShaper
 from hurex_mj.core.fields import Spec
+from hurex_mj.physics.capability import knee_acceleration_limit
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.physics.statics import knee_acceleration_limit
 
 
 def split_torque(tau: float, radius: float, mean_force: float, min_force: float) -> tuple[float, float]:
@@ -122,6 +137,7 @@ class ImpedancePID:
         self.sample_time = g.sample_time
         self.stiffness, self.damping = g.stiffness, g.damping
         self.integral_gain, self.integral_limit = g.integral_gain, g.integral_limit
+        self.integral_error_band = g.integral_error_band
         self.min_force, self.cocontraction_force = g.min_force, g.cocontraction_force
         self.velocity_source = g.velocity_source
         self.radius = float(self.nominal.pulley_radius)
@@ -130,6 +146,9 @@ class ImpedancePID:
         self.acceleration_limit = knee_acceleration_limit(self.nominal)
         #: A_ref / A_nominal on the force PID's gains: the same loop gain with any valve.
         self.valve_gain_factor = valve_gain_factor(self.nominal)
+        #: The reference bound by what the nominal device can give (None: followed as given).
+        self.shaper = (ReferenceShaper(self.nominal, g.cocontraction_force, self.sample_time, g.shaping_velocity_scale)
+                       if g.reference_shaping == "device" else None)
         scale = self.valve_gain_factor
         self.force_pids = tuple(
             PID(g.force_kp * scale, g.force_ki * scale, g.force_kd * scale, sample_time=self.sample_time,
@@ -139,6 +158,8 @@ class ImpedancePID:
 
     def reset(self) -> None:
         self.estimator.reset()
+        if self.shaper is not None:
+            self.shaper.reset()
         self.integral_torque = 0.0
         for pid in self.force_pids:
             pid.reset()
@@ -146,6 +167,7 @@ class ImpedancePID:
         self.desired_forces = (self.cocontraction_force, self.cocontraction_force)
         self.feedback_torque = 0.0
         self.feedforward_duties = (0.0, 0.0)
+        self.followed_reference: ReferenceSample | None = None
 
     # ---- the pieces ----
     def estimate(self, measurement, reference: ReferenceSample) -> tuple[float, float]:
@@ -160,12 +182,13 @@ class ImpedancePID:
         return angle, velocity
 
     def impedance_torque(self, reference: ReferenceSample, angle: float, velocity: float) -> float:
-        """tau_d = K e + D e-dot + I, e = theta_d - theta_hat, I the clamped integral of K_i e, N m."""
+        """tau_d = K e + D e-dot + I, e = theta_d - theta_hat, I the clamped integral of K_i sat(e), N m."""
         error = reference.angle - angle
         integral = self.integral_torque
         tau = self.stiffness * error + self.damping * (reference.velocity - velocity) + integral
         if self.integral_gain:
-            integral += self.integral_gain * self.sample_time * error
+            band = self.integral_error_band
+            integral += self.integral_gain * self.sample_time * (band if error > band else (-band if error < -band else error))
             limit = self.integral_limit
             self.integral_torque = limit if integral > limit else (-limit if integral < -limit else integral)
         return tau
@@ -176,6 +199,9 @@ class ImpedancePID:
 
     # ---- Controller protocol ----
     def step(self, t: float, measurement, reference: ReferenceSample) -> tuple[float, float]:
+        if self.shaper is not None:
+            reference = self.shaper.step(reference)
+        self.followed_reference = reference
         angle, velocity = self.estimate(measurement, reference)
         tau_fb = self.impedance_torque(reference, angle, velocity)
         tau_ff, u0_ff, u1_ff = self.feedforward(t, reference)

@@ -54,11 +54,3 @@ def cable_torque_limits(params: TwinParams, knee: float) -> tuple[float, float]:
                                             pulley_radius=params.pulley_radius)
     forces = kernel.force_n(contraction_m_to_percent(contraction), params.supply_pressure_bar)
     return -float(forces[1]) * params.pulley_radius, float(forces[0]) * params.pulley_radius
-
-
-def knee_acceleration_limit(params: TwinParams, samples: int = 61) -> float:
-    """The largest knee acceleration the device can give, rad/s^2: the largest cable torque
-    over the knee range (:func:`cable_torque_limits`) plus gravity's, over J (eq 1 from rest)."""
-    torque = max(max(-low, high) for low, high in (cable_torque_limits(params, float(k)) for k in
-                                                  np.linspace(-params.knee_limit, params.knee_limit, samples)))
-    return (torque + params.gravity_coefficient) / params.knee_inertia

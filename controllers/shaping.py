@@ -1,0 +1,133 @@
+"""ReferenceShaper: the reference a controller follows, bounded by the knee motion the device can give.
+
+A reference may ask for more than the pneumatics can deliver: a step with a 15 ms rise, a
+gait at walking speed. A controller that follows it point by point drives the valves to
+full duty, the knee lags, the feedback's integral winds up, and the knee is thrown past the
+target when the reference stops. The shaper puts, in front of both controllers, a reference
+the device can follow:
+
+- **Pass-through.** While the reference's acceleration stays within what a motion of the
+  device can use (:func:`~hurex_mj.physics.capability.reachable_acceleration`: the
+  pneumatics' torque rate limits how fast an acceleration can be built) and it moves from
+  one tick to the next as a motion within that can, each sample is passed on unchanged.
+  Every shipped reference but the walking-speed gait is such a one and stays bit for bit
+  the same. Speed alone does not trigger shaping: a smooth reference a little beyond the
+  speed limit (the 4 s gait) is better chased than slowed.
+- **Shaping.** Otherwise (a step faster than the pneumatics, a jump, walking speed) the
+  shaper follows the reference with a state of its own (angle, velocity) moved by that
+  bounded acceleration: a square-root velocity law
+  (v = v_ref + sign(e) sqrt(2 a_b (|e| - d/2)), linear k e within d = a_b / k^2 of the
+  target, a_b half the acceleration limit so a moving target can still be caught) whose
+  velocity is clipped to ``velocity_scale`` times the speed limit at the shaper's angle
+  (:func:`~hurex_mj.physics.capability.knee_velocity_at`). It reaches a stopped target
+  without overshoot; with k T = 0.25 the discrete linear law's poles are real
+  (k T / 2 <= 3 - 2 sqrt 2 is the condition).
+- **Catch-up.** Once the shaper's state is within ``CATCH_ANGLE`` and ``CATCH_VELOCITY`` of a
+  reference within the acceleration limit, it passes the reference on again.
+
+The hip fields are always the reference's own (the hip is driven, not controlled). A discrete
+system with explicit state: ``sample_time``, ``reset()`` and ``step(reference)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hurex_mj.physics.capability import knee_velocity_at, reachable_acceleration
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.tasks.references import ReferenceSample
+
+#: Angles at which the speed limit is tabulated over the range of motion (linear in between).
+TABLE_POINTS = 61
+#: k T of the linear law near the target (real poles up to 3 - 2 sqrt 2 = 0.17 per half).
+LINEAR_GAIN_PER_TICK = 0.25
+#: Within these of the reference the shaper hands over to it, rad and rad/s.
+CATCH_ANGLE = 1.0e-4
+CATCH_VELOCITY = 1.0e-3
+
+
+class ReferenceShaper:
+    """Bounds a reference's speed and acceleration by what the nominal device can give (module docstring)."""
+
+    def __init__(self, nominal: TwinParams, mean_force: float, sample_time: float,
+                 velocity_scale: float = 1.0) -> None:
+        """`nominal`: the model the limits come from; `mean_force`: the co-contraction, N,
+        the PMAs hold while the knee moves; `velocity_scale`: the fraction of the model's
+        speed limit a shaped reference may use."""
+        self.sample_time = float(sample_time)
+        self.angles = np.linspace(-nominal.knee_limit, nominal.knee_limit, TABLE_POINTS)
+        self.speeds = [velocity_scale * knee_velocity_at(nominal, float(a), mean_force) for a in self.angles]
+        self._first, self._step = float(self.angles[0]), float(self.angles[1] - self.angles[0])
+        #: The acceleration limit, rad/s^2, and the braking acceleration of the square-root law.
+        self.acceleration_limit = reachable_acceleration(nominal, mean_force)
+        self.braking = 0.5 * self.acceleration_limit
+        self.linear_gain = LINEAR_GAIN_PER_TICK / self.sample_time
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle: float | None = None
+        self.velocity = 0.0
+        #: True while the reference is passed on unchanged.
+        self.following = True
+
+    def speed_limit(self, angle: float) -> float:
+        """The speed limit, rad/s, at `angle` rad (linear between the table's points; its ends beyond)."""
+        x = (angle - self._first) / self._step
+        i = min(max(int(math.floor(x)), 0), TABLE_POINTS - 2)
+        w = min(max(x - i, 0.0), 1.0)
+        return self.speeds[i] + w * (self.speeds[i + 1] - self.speeds[i])
+
+    def feasible(self, r: ReferenceSample) -> bool:
+        """Whether the sample's acceleration is within the limit."""
+        return abs(r.acceleration) <= self.acceleration_limit
+
+    def _continues(self, r: ReferenceSample) -> bool:
+        """Whether `r` follows the last sample as a motion with the acceleration limit can:
+        the angle moved as the mean velocity says to within a_max T^2 / 2, the velocity by at most a_max T."""
+        T, a = self.sample_time, self.acceleration_limit
+        moved = r.angle - self.angle - 0.5 * T * (self.velocity + r.velocity)
+        return abs(moved) <= 0.5 * a * T * T and abs(r.velocity - self.velocity) <= a * T
+
+    def step(self, r: ReferenceSample) -> ReferenceSample:
+        """The sample the controller follows this tick."""
+        if self.angle is None:
+            self.following = self.feasible(r)
+            self.angle, self.velocity = r.angle, (r.velocity if self.following else 0.0)
+            if self.following:
+                return r
+        elif self.following:
+            if self.feasible(r) and self._continues(r):
+                self.angle, self.velocity = r.angle, r.velocity
+                return r
+            self.following = False
+        elif (self.feasible(r) and abs(r.angle - self.angle) <= CATCH_ANGLE
+              and abs(r.velocity - self.velocity) <= CATCH_VELOCITY):
+            self.following = True
+            self.angle, self.velocity = r.angle, r.velocity
+            return r
+        return self._shape(r)
+
+    def _shape(self, r: ReferenceSample) -> ReferenceSample:
+        """One tick of the square-root law from the shaper's state towards `r`; returns the state now."""
+        T = self.sample_time
+        angle, velocity = self.angle, self.velocity
+        error = r.angle - angle
+        linear = self.braking / (self.linear_gain * self.linear_gain)
+        if abs(error) <= linear:
+            correction = self.linear_gain * error
+        else:
+            correction = math.copysign(math.sqrt(2.0 * self.braking * (abs(error) - 0.5 * linear)), error)
+        limit = self.speed_limit(angle)
+        wanted = max(-limit, min(limit, r.velocity + correction))
+        a_max = self.acceleration_limit
+        acceleration = max(-a_max, min(a_max, (wanted - velocity) / T))
+        new_velocity = velocity + acceleration * T
+        self.angle = angle + 0.5 * T * (velocity + new_velocity)
+        self.velocity = new_velocity
+        return ReferenceSample(angle, velocity, acceleration, 0.0, r.hip_angle, r.hip_velocity,
+                               r.hip_acceleration, r.hip_jerk)
+
+
+__all__ = ["ReferenceShaper", "TABLE_POINTS", "CATCH_ANGLE", "CATCH_VELOCITY"]
