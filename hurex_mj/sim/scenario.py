@@ -254,6 +254,12 @@ def check_buildable(scenario: Scenario) -> None:
         if fault.start >= duration:
             raise ScenarioError(f"faults[{k}].start_s = {fault.start:g} s is outside the allowed range "
                                 f"[0, {duration:g}) s: the run lasts {duration:g} s", key=f"faults[{k}].start_s")
+    for k, disturbance in enumerate(scenario.disturbances):
+        begins = getattr(disturbance, "start", None)
+        if begins is not None and begins >= duration:
+            raise ScenarioError(f"disturbance[{k}].start_s = {begins:g} s is outside the allowed range "
+                                f"[0, {duration:g}) s: the run lasts {duration:g} s, so it would never act",
+                                key=f"disturbance[{k}].start_s")
     start = reference.sample(0.0)
     patients = [d for d in scenario.disturbances if isinstance(d, PatientKnee)]
     if patients:

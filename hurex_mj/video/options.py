@@ -36,8 +36,10 @@ DEFAULT_SIZE = (640, 480)
 DEFAULT_CAMERA = "side"
 DEFAULT_QUALITY = "fast"
 
-FPS = Field("frames/s", 0.0, MAX_FPS, low_open=True, source="frames per second of the video")
-GIF_FPS = Field("frames/s", 0.0, MAX_GIF_FPS, low_open=True,
+#: At least one frame a second: a slower video shows no motion (issue #8: 0.001 fps was accepted).
+MIN_FPS = 1.0
+FPS = Field("frames/s", MIN_FPS, MAX_FPS, source="frames per second of the video; at least one, or it shows no motion")
+GIF_FPS = Field("frames/s", MIN_FPS, MAX_GIF_FPS,
                 source="GIF delays are in 10 ms steps and browsers slow down delays under 20 ms")
 #: Width or height; the upper bound is the model's offscreen buffer (vis.global offwidth / offheight).
 SIDE = Field("px", MIN_SIDE_PX, integer=True, source="the scene's offscreen buffer bounds it from above")

@@ -123,7 +123,7 @@ def test_paper_extended_set_has_its_own_section(tmp_path):
     (["--video", "--video-size", "481x360"], ["--video-size", "481x360", "even"]),
     (["--video", "--video-size", "big"], ["--video-size", "WIDTHxHEIGHT"]),
     (["--video", "--video-size", "2000x360"], ["--video-size", "2000x360", "1280x720"]),
-    (["--video", "--video-fps", "500"], ["--video-fps", "500", "(0, 120] frames/s"]),
+    (["--video", "--video-fps", "500"], ["--video-fps", "500", "[1, 120] frames/s"]),
 ])
 def test_paper_option_errors_name_the_option_and_the_allowed_values(tmp_path, capsys, argv, fragments):
     out = tmp_path / "out"

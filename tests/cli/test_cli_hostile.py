@@ -289,3 +289,23 @@ def test_a_rerun_marks_the_earlier_comparison_stale_until_a_new_one_is_made(tmp_
     assert not (folder / "comparison.png").exists() and (folder / "comparison_stale.png").is_file()
     assert cli.main(argv) == cli.EXIT_OK
     assert (folder / "comparison.png").is_file() and not (folder / "comparison_stale.png").exists()
+
+
+def test_a_disturbance_that_starts_after_the_run_is_rejected_at_load(tmp_path, capsys):
+    """The sine lasts 2 s; a pulse at 5 s would never act (issue #8, found by the hostile test)."""
+    scenario = write(tmp_path / "late.toml", MINIMAL + '[[disturbance]]\nkind = "torque_pulse"\nstart_s = 5.0\n'
+                     'duration_s = 0.1\npeak_nm = 1.0\n')
+    assert cli.main(["scenarios", str(scenario)]) == cli.EXIT_BAD_INPUT
+    line = one_line_error(capsys)
+    assert "disturbance[0].start_s" in line and "[0, 2) s" in line
+
+
+@pytest.mark.parametrize("fps", ["0.001", "0.5"])
+def test_a_video_slower_than_a_frame_a_second_is_rejected(tmp_path, capsys, fps):
+    out = tmp_path / "v.mp4"
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["video", "nominal_sine", "--fps", fps, "--out", str(out), "--duration", "0.1"])
+    assert exit_.value.code == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "--fps" in err and "[1, 120] frames/s" in err
+    assert not out.exists()

@@ -293,7 +293,8 @@ def test_every_camera_renders(gl, camera, clean_callbacks):
 # ---- options --------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"fps": 0}, r"fps = 0 is outside the allowed range \(0, 120\]"),
+    ({"fps": 0}, r"fps = 0 is outside the allowed range \[1, 120\]"),
+    ({"fps": 0.5}, r"fps = 0.5 is outside the allowed range \[1, 120\]"),
     ({"fps": -5}, "fps = -5 is outside"),
     ({"fps": 121}, "fps = 121 is outside"),
     ({"fps": float("nan")}, "fps = nan is outside"),
@@ -315,7 +316,7 @@ def test_bad_extension_and_gif_rate(tmp_path, clean_callbacks):
     twin = KneeTwin()
     with pytest.raises(ValueError, match=r"unsupported video extension '\.avi'; allowed: \.mp4, \.gif, \.webp"):
         video.VideoRecorder(twin, tmp_path / "bad.avi")
-    with pytest.raises(ValueError, match=r"allowed range for GIF \(0, 50\]"):
+    with pytest.raises(ValueError, match=r"allowed range for GIF \[1, 50\]"):
         video.VideoRecorder(twin, tmp_path / "bad.gif", fps=60)
     with pytest.raises(ValueError, match="WIDTHxHEIGHT"):
         video.parse_size("640by480")
