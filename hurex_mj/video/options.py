@@ -2,7 +2,7 @@
 
 | option | default | allowed |
 |---|---|---|
-| fps | 30 frames/s | (0, 120]; for GIF (0, 50] |
+| fps | 30 frames/s | [1, 120]; for GIF [1, 50] |
 | size | 640x480 px | WIDTHxHEIGHT from 16x16 up to the scene's offscreen buffer (1280x720 for the HuREx scene); even for MP4 |
 | camera | side | the model's named cameras and :data:`hurex_mj.video.scene.VIRTUAL_CAMERAS` |
 | quality | fast | fast, high (:data:`hurex_mj.video.scene.QUALITIES`) |
