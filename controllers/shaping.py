@@ -43,6 +43,11 @@ from hurex_mj.tasks.references import ReferenceSample
 TABLE_POINTS = 61
 #: k T of the linear law near the target (real poles up to 3 - 2 sqrt 2 = 0.17 per half).
 LINEAR_GAIN_PER_TICK = 0.25
+#: Floors of the limits, rad/s and rad/s^2: where the model says the device cannot move at
+#: all (a supply too low for the co-contraction, a cable force that would be negative) a
+#: shaped reference still creeps on instead of stalling, and one this slow is never shaped.
+MIN_SPEED = 0.1
+MIN_ACCELERATION = 1.0
 #: Within these of the reference the shaper hands over to it, rad and rad/s.
 CATCH_ANGLE = 1.0e-4
 CATCH_VELOCITY = 1.0e-3
@@ -58,10 +63,11 @@ class ReferenceShaper:
         speed limit a shaped reference may use."""
         self.sample_time = float(sample_time)
         self.angles = np.linspace(-nominal.knee_limit, nominal.knee_limit, TABLE_POINTS)
-        self.speeds = [velocity_scale * knee_velocity_at(nominal, float(a), mean_force) for a in self.angles]
+        self.speeds = [max(MIN_SPEED, velocity_scale * knee_velocity_at(nominal, float(a), mean_force))
+                       for a in self.angles]
         self._first, self._step = float(self.angles[0]), float(self.angles[1] - self.angles[0])
         #: The acceleration limit, rad/s^2, and the braking acceleration of the square-root law.
-        self.acceleration_limit = reachable_acceleration(nominal, mean_force)
+        self.acceleration_limit = max(MIN_ACCELERATION, reachable_acceleration(nominal, mean_force))
         self.braking = 0.5 * self.acceleration_limit
         self.linear_gain = LINEAR_GAIN_PER_TICK / self.sample_time
         self.reset()
@@ -130,4 +136,4 @@ class ReferenceShaper:
                                r.hip_acceleration, r.hip_jerk)
 
 
-__all__ = ["ReferenceShaper", "TABLE_POINTS", "CATCH_ANGLE", "CATCH_VELOCITY"]
+__all__ = ["ReferenceShaper", "TABLE_POINTS", "CATCH_ANGLE", "CATCH_VELOCITY", "MIN_SPEED", "MIN_ACCELERATION"]

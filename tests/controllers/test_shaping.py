@@ -118,6 +118,19 @@ def test_a_jump_is_followed_within_the_limits_without_overshoot_and_handed_back(
     assert fastest / T <= handed <= 2 * fastest / T + 20
 
 
+@pytest.mark.parametrize("supply_bar,mean_force", [(1.0, 300.0), (6.0, 3000.0), (6.0, 31.0)])
+def test_where_the_model_says_the_device_cannot_move_a_shaped_reference_still_arrives(supply_bar, mean_force):
+    """A supply too low for the co-contraction, or forces that cannot be held over the whole
+    range, give a speed limit of 0 somewhere: the shaper must not stall there."""
+    nominal = TwinParams(supply_pressure_bar=supply_bar)
+    shaper = ReferenceShaper(nominal, mean_force, T)
+    target = 1.2
+    shaper.step(ReferenceSample(-1.2))
+    out = [shaper.step(ReferenceSample(target)) for _ in range(int(60.0 / T))]
+    assert shaper.following and out[-1].angle == target
+    assert max(s.angle for s in out) <= target
+
+
 def test_a_moving_target_is_caught_and_a_reset_starts_again():
     shaper = _shaper()
     ramp = lambda k: ReferenceSample(0.2 + 0.1 * k * T, 0.1)  # a jump of 0.2 rad, then 0.1 rad/s
