@@ -31,6 +31,16 @@ Conventions (stated once, used everywhere):
 Fractions "of ticks" count the controller ticks (every row but the final state); the
 ticks are equally spaced, so they are also fractions of the run's time.
 | `tick_mean_us`, `tick_median_us`, `tick_p99_us`, `tick_max_us` | microsecond | wall time of `controller.step` per tick (the mean and max include the process being preempted on a busy machine; the median does not) |
+
+The safety supervisor's events (:func:`event_metrics`, kept apart from :func:`compute_metrics`
+because they are a list, not a number a sweep's table can hold):
+
+| key | unit | definition |
+|---|---|---|
+| `supervised` | bool | a supervisor stood between the controller and the valves (false: ``[safety] enabled = false``) |
+| `events` | list | every event, in order: `time_s` (s), `cause`, `values` (the measured values that tripped it, SI/bar units in their names), `reaction` (the safe state entered, or that it was already latched); an empty list is a run without events |
+| `event_count` | count | the number of events |
+| `first_event_s`, `first_event_cause` | s, - | time and cause of the first event; null / "" without events |
 """
 
 from __future__ import annotations
@@ -250,6 +260,28 @@ def compute_metrics(log: RunLog, supply_pressure_bar: float | None = None, **lab
     return record
 
 
+def event_metrics(log: RunLog) -> dict[str, Any]:
+    """The supervisor's events of a run as record fields (the table of the module's docstring)."""
+    events = [{"time_s": float(e["time_s"]), "cause": str(e["cause"]), "values": dict(e.get("values", {})),
+               "reaction": str(e["reaction"])} for e in log.events]
+    return {"supervised": bool(log.supervised), "events": events, "event_count": len(events),
+            "first_event_s": events[0]["time_s"] if events else math.nan,
+            "first_event_cause": events[0]["cause"] if events else ""}
+
+
 def json_safe(record: dict[str, Any]) -> dict[str, Any]:
-    """NaN/inf floats -> None, so the record is strict JSON."""
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in record.items()}
+    """NaN/inf floats -> None, at any depth (an event's values hold the NaN that tripped
+    it), so the record is strict JSON."""
+    return {k: _json_value(v) for k, v in record.items()}
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_value(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_value(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(_json_value(v) for v in value)
+    return value

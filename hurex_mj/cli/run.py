@@ -51,12 +51,24 @@ def handle(args: argparse.Namespace) -> int:
               f"lag {record['phase_lag_s']:.4f} s, air {record['air_used_g']:.3f} g ({record['air_used_nl']:.2f} NL), "
               f"{record['valve_reversals']} reversals, tick {record['tick_mean_us']:.1f} us, "
               f"files in {args.out / record['folder']}")
+        print(f"{scenario.name} / {name}: {_events_line(record)}")
     if len(records) > 1 and not args.no_figures:
         logs = {r["controller"]: RunLog.load_npz(args.out / r["folder"] / "log.npz") for r in records}
         path = plot_comparison(logs, comparison, f"{scenario.name}: " + " vs ".join(controller_label(c) for c in logs))
         comparison.with_name("comparison_stale.png").unlink(missing_ok=True)
         print(f"comparison figure: {path}")
     return EXIT_OK
+
+
+def _events_line(record: dict) -> str:
+    """The supervisor's events of a run in one line (their list is in metrics.json)."""
+    if not record.get("supervised"):
+        return "no safety supervisor ([safety] enabled = false)"
+    if not record.get("events"):
+        return "safety supervisor: no event"
+    shown = "; ".join(f"{e['time_s']:.2f} s {e['cause']} ({e['reaction']})" for e in record["events"][:3])
+    more = f"; and {record['event_count'] - 3} more" if record["event_count"] > 3 else ""
+    return f"safety supervisor: {record['event_count']} event(s): {shown}{more}"
 
 
 COMMAND = Command("run one scenario with one or all of its controllers", add_arguments, handle)

@@ -2,23 +2,36 @@
 
 :func:`false_alarms` runs shipped fault-free scenarios over many sensor-noise seeds with
 realistic sensors, in lockstep (:func:`hurex_mj.sim.batch.run_lockstep`), and returns every
-supervisor event. :func:`fault_figures` turns one fault run's log into the REPORT.md row:
-time from the fault to its detection and to the safe state, peak pressure, knee range,
-peak knee speed after the fault, and what was lost.
+supervisor event. :func:`fault_figures` measures one fault run's log for the REPORT.md row
+(:mod:`hurex_mj.analysis.fault_table` renders it and judges the targets): time from the
+fault to its detection and to the safe state, peak pressure, knee range, peak knee speed
+after the fault.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any, Sequence
 
 import numpy as np
 
+from hurex_mj.plant.faults import describe
 from hurex_mj.plant.sensors import SensorSpec
 from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
 from hurex_mj.sim.scenario import Scenario, load_scenario
+from hurex_mj.sim.supervisor import SafetySettings
+
+#: Times closer than this are the same tick, s (the log's times are sums of 10 ms steps).
+TIME_EPS_S = 1e-9
+#: A PMA this close below the pressure ceiling counts as at it, bar: the ceiling guard acts
+#: on the measured pressure, the log holds the true one (ideal sensors: equal).
+CEILING_BAND_BAR = 0.05
+#: Two duties this close are the same (the log stores the duties the valves got, clipped).
+DUTY_TOL = 1e-12
+_SAFE_STATE_TEXT = re.compile(r"safe state (\w+)")
 
 
 def false_alarms(names: Sequence[str], seeds: Sequence[int], *, duration: float | None = None,
@@ -48,35 +61,76 @@ def false_alarms(names: Sequence[str], seeds: Sequence[int], *, duration: float 
 
 
 def fault_figures(log: Any, scenario: Scenario) -> dict[str, Any]:
-    """The fault-set figures of one run (times in s and ms, angles in deg)."""
-    fault = scenario.faults[0] if scenario.faults else None
+    """The fault-set figures of one run of `scenario` (times in s and ms, angles in deg,
+    pressures in bar gauge), all measured from its log; the verdicts against the targets
+    are :mod:`hurex_mj.analysis.fault_table`'s.
+
+    Detection is the first supervisor event at or after the fault starts (events before
+    it are counted apart: false alarms). The safe state is the one the detecting event
+    names; it counts as applied at the first logged tick from the detection on whose
+    duties are that state's (:func:`safe_state_duties`), so the ticks in between are
+    measured, not assumed.
+    """
+    faults = sorted(scenario.faults, key=lambda f: f.start)
+    fault = faults[0] if faults else None
     start = fault.start if fault is not None else math.nan
     events = list(log.events)
-    detected = events[0]["time_s"] if events else math.nan
-    ts = float(log.time[1] - log.time[0]) if len(log.time) > 1 else math.nan
-    # the safe state acts from the tick of detection: its duties are those of that tick's row
-    safe = detected
-    after = log.time >= start - 1e-9
-    knee = np.degrees(log.knee)
+    after_start = [e for e in events if fault is not None and e["time_s"] >= start - TIME_EPS_S]
+    first = after_start[0] if after_start else None
     s = scenario.safety
+    knee = np.degrees(log.knee)
+    after = log.time >= start - TIME_EPS_S
+    state = safe_state_named(first["reaction"]) if first is not None else ""
+    ticks = math.nan
+    if first is not None:
+        row = int(np.searchsorted(log.time, first["time_s"] - TIME_EPS_S))
+        applied = [k for k in range(row, len(log.time) - 1)
+                   if safe_state_duties(state, log.duties[k], log.pressures_bar[k], s)]
+        ticks = float(applied[0] - row) if applied else math.nan
+    low, high = math.degrees(s.knee_min - s.knee_margin), math.degrees(s.knee_max + s.knee_margin)
     return {
         "fault": fault.kind if fault is not None else "",
+        "fault_where": fault.where if fault is not None else "",
+        "fault_description": "; ".join(describe(f) for f in faults),
         "fault_start_s": start,
-        "detected": bool(events),
-        "cause": events[0]["cause"] if events else "",
-        "reaction": events[0]["reaction"] if events else "",
-        "detection_ms": (detected - start) * 1e3 if events else math.nan,
-        "safe_state_ticks_after_detection": (safe - detected) / ts if events else math.nan,
+        "detected": first is not None,
+        "events_before_fault": len(events) - len(after_start),
+        "cause": first["cause"] if first is not None else "",
+        "reaction": first["reaction"] if first is not None else "",
+        "safe_state": state,
+        "detection_ms": (first["time_s"] - start) * 1e3 if first is not None else math.nan,
+        "safe_state_ticks_after_detection": ticks,
         "peak_pressure_bar": float(np.max(log.pressures_bar)),
-        "pressure_ceiling_bar": s.pressure_ceiling,
+        "pressure_ceiling_bar": float(s.pressure_ceiling),
         "knee_min_deg": float(knee.min()), "knee_max_deg": float(knee.max()),
         "soft_min_deg": math.degrees(s.knee_min), "soft_max_deg": math.degrees(s.knee_max),
         "margin_deg": math.degrees(s.knee_margin),
-        "within_limits": bool(knee.min() >= math.degrees(s.knee_min - s.knee_margin)
-                              and knee.max() <= math.degrees(s.knee_max + s.knee_margin)),
-        "peak_velocity_after_deg_s": float(np.max(np.abs(np.degrees(log.knee_velocity[after])))) if after.any() else math.nan,
-        "events": events,
+        "within_limits": bool(low <= knee.min() and knee.max() <= high),
+        "peak_velocity_after_deg_s": (float(np.max(np.abs(np.degrees(log.knee_velocity[after]))))
+                                      if after.any() else math.nan),
     }
 
 
-__all__ = ["false_alarms", "fault_figures"]
+def safe_state_named(reaction: str) -> str:
+    """The safe state an event's reaction names ("safe state hold (...)" -> "hold"; "" if none)."""
+    found = _SAFE_STATE_TEXT.search(reaction)
+    return found.group(1) if found else ""
+
+
+def safe_state_duties(state: str, duties: Sequence[float], pressures_bar: Sequence[float],
+                      safety: SafetySettings) -> bool:
+    """Whether one tick's logged duties are those of safe state `state`, as the safe states
+    are specified (the supervisor's table), written here independently of its code:
+    hold = both valves closed; vent = both exhaust at `vent_duty`; descent = each venting
+    or closed, both alike; brace = one PMA exhausting fully, its antagonist filling fully.
+    A PMA at the pressure ceiling (within :data:`CEILING_BAND_BAR`) may instead exhaust
+    fully in any state: the ceiling guard overrides the safe state, toward safety."""
+    vent = -safety.vent_duty
+    wanted = {"hold": [(0.0, 0.0)], "vent": [(vent, vent)], "descent": [(0.0, 0.0), (vent, vent)],
+              "brace": [(-1.0, 1.0), (1.0, -1.0)]}.get(state, [])
+    at_ceiling = [float(p) >= safety.pressure_ceiling - CEILING_BAND_BAR for p in pressures_bar]
+    return any(all(math.isclose(float(u), w, abs_tol=DUTY_TOL) or (at_ceiling[k] and float(u) == -1.0)
+                   for k, (u, w) in enumerate(zip(duties, pair))) for pair in wanted)
+
+
+__all__ = ["false_alarms", "fault_figures", "safe_state_named", "safe_state_duties", "TIME_EPS_S", "CEILING_BAND_BAR"]

@@ -3,8 +3,8 @@
 | path (under the run's folder, ``<out>/<scenario>/<controller>/``) | content |
 |---|---|
 | `log.npz`, `log.csv` | the time series (:class:`hurex_mj.sim.runlog.RunLog`) |
-| `metrics.json` | the run's metrics (:mod:`hurex_mj.analysis.metrics`), its `set` and, with a video, its frame count and rendering speed |
-| `*.png` | tracking, error, pressures, forces, duties |
+| `metrics.json` | the run's metrics (:mod:`hurex_mj.analysis.metrics`), the supervisor's events (`events`, an empty list when there were none; `event_count`, `first_event_s`), its `set`, for a scenario with faults the fault figures (`fault`: :func:`hurex_mj.experiments.fault_checks.fault_figures`) and, with a video, its frame count and rendering speed |
+| `*.png` | tracking, error, pressures, forces, duties (supervisor events marked on the time axis) |
 | `video.mp4` | with a video: the run itself, rendered offscreen (:mod:`hurex_mj.video`) |
 
 With a video, the run is simulated once, by :func:`hurex_mj.video.record_scenario`, and
@@ -26,9 +26,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from hurex_mj.analysis import plots
-from hurex_mj.analysis.metrics import compute_metrics, json_safe
+from hurex_mj.analysis.metrics import compute_metrics, event_metrics, json_safe
 from hurex_mj.analysis.records import controller_label
 from hurex_mj.core.files import atomic_write, replace_folder, staging_folder, write_json
+from hurex_mj.experiments.fault_checks import fault_figures
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.model import compile_model
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -147,7 +148,10 @@ def _measure_and_write(scenario: Any, controller: str, out_dir: Path, folder: Pa
     record = {"set": set_name or scenario.set_name,
               **compute_metrics(log, scenario.plant.supply_pressure_bar, scenario=scenario.name, controller=controller),
               "valve_area_max_m2": float(scenario.plant.valve_area_max),
+              **event_metrics(log),
               "wall_s": wall}
+    if scenario.faults:
+        record["fault"] = fault_figures(log, scenario)
     record = {"scenario": record.pop("scenario"), "controller": record.pop("controller"), **record}
     if info is not None:
         record.update({"video_file": files["video"], "video_format": info.format, "video_frames": int(info.frames),
