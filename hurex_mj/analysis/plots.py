@@ -10,6 +10,10 @@
 | :func:`plot_comparison` | `comparison.png` | several controllers on one scenario: angles and errors |
 | :func:`plot_saturation` | `saturation_<set>.png` | every scenario x controller of a set: % of ticks a valve is saturated, and the PMA pressure range against the supply |
 
+Every time-series figure of a run (and the comparison) marks the safety supervisor's events
+(:attr:`RunLog.events`) on the time axis: a vertical line per event, coloured by its cause,
+the cause written beside it, one legend entry per cause.
+
 Every file is written atomically (temporary file, then rename), so an interrupted run
 never leaves a half-written PNG under the final name.
 """
@@ -32,6 +36,12 @@ from hurex_mj.sim.runlog import RunLog
 DPI = 100
 _SIZE = (8.0, 3.6)
 _PMA_LABELS = ("flexor", "extensor")
+#: Colours of the event lines, one per cause in order of appearance (none of the data's C0/C1).
+_EVENT_COLOURS = ("darkred", "darkviolet", "saddlebrown", "darkgoldenrod", "teal", "deeppink", "dimgray", "olive")
+#: Events closer than this fraction of the time axis share one text label (their lines stay apart).
+_EVENT_CLUSTER = 0.03
+
+
 def save_figure(figure: Figure, path: Path | str, dpi: int = DPI) -> Path:
     """Render `figure` to PNG at `path` atomically (temp file in the same folder + rename)."""
     FigureCanvasAgg(figure)
@@ -48,6 +58,68 @@ def _axes(title: str, ylabel: str, size: tuple[float, float] = _SIZE) -> tuple[F
     return figure, ax
 
 
+def mark_events(ax: Axes, events: Sequence[Mapping[str, Any]], span: tuple[float, float],
+                styles: Mapping[str, str] | None = None, labels: bool = True) -> None:
+    """Mark supervisor `events` on `ax`: a vertical line at each event's time coloured by its
+    cause and, with `labels`, one legend entry per cause (with the safe state it latched)
+    and the causes written beside the lines, events within :data:`_EVENT_CLUSTER` of the
+    axis `span` (s) sharing one text. An event may carry ``who`` (a controller, in a
+    comparison): its line takes ``styles[who]``, explained by one legend entry per ``who``."""
+    if not events:
+        return
+    styles = dict(styles or {})
+    colours: dict[str, str] = {}
+    reactions: dict[str, str] = {}
+    for event in events:
+        cause = str(event["cause"])
+        colours.setdefault(cause, _EVENT_COLOURS[len(colours) % len(_EVENT_COLOURS)])
+        reactions.setdefault(cause, _latched(str(event.get("reaction", ""))))
+        ax.axvline(float(event["time_s"]), color=colours[cause], linestyle=styles.get(event.get("who", ""), "-."),
+                   linewidth=1.1, alpha=0.9)
+    if not labels:
+        return
+    for cause, colour in colours.items():  # proxies: one legend entry per cause, whatever its count
+        ax.plot([], [], color=colour, linestyle="-.", label=f"event: {cause}{reactions[cause]}")
+    whos = list(dict.fromkeys(str(e.get("who", "")) for e in events if e.get("who")))
+    for who in whos:
+        ax.plot([], [], color="0.35", linestyle=styles.get(who, "-."), label=f"{who} events")
+    width = max(span[1] - span[0], 1e-9)
+    for cluster in _clusters(events, _EVENT_CLUSTER * width):
+        lines = []
+        for cause in dict.fromkeys(str(e["cause"]) for e in cluster):
+            who = list(dict.fromkeys(str(e["who"]) for e in cluster if e["cause"] == cause and e.get("who")))
+            lines.append(cause + (f" ({', '.join(who)})" if who else ""))
+        ax.text(float(cluster[0]["time_s"]) + 0.004 * width, 0.03, "\n".join(lines),
+                transform=ax.get_xaxis_transform(), rotation=90, ha="left", va="bottom", fontsize="x-small",
+                color=colours[str(cluster[0]["cause"])], linespacing=1.0,
+                bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1.0})
+
+
+def _latched(reaction: str) -> str:
+    """" -> hold" for an event that latched safe state hold ("" for one that found it latched)."""
+    return " -> " + reaction.split(" (")[0].removeprefix("safe state ") if reaction.startswith("safe state ") else ""
+
+
+def _clusters(events: Sequence[Mapping[str, Any]], gap: float) -> list[list[Mapping[str, Any]]]:
+    """The events in groups whose times are within `gap` s of their group's first."""
+    groups: list[list[Mapping[str, Any]]] = []
+    for event in sorted(events, key=lambda e: float(e["time_s"])):
+        if groups and float(event["time_s"]) - float(groups[-1][0]["time_s"]) <= gap:
+            groups[-1].append(event)
+        else:
+            groups.append([event])
+    return groups
+
+
+def _legend(ax: Axes, log_events: Sequence[Any]) -> None:
+    """Upper right, or wherever it hides the least when events add entries."""
+    ax.legend(loc="best" if log_events else "upper right", fontsize="small" if log_events else None)
+
+
+def _span(log: RunLog) -> tuple[float, float]:
+    return float(log.time[0]), float(log.time[-1])
+
+
 def plot_tracking(log: RunLog, path: Path | str, title: str = "Trajectory tracking") -> Path:
     """Reference and actual (true) knee angle, degree vs s; the measurement too when it differs (noise)."""
     figure, ax = _axes(title, "knee angle (deg)")
@@ -55,7 +127,8 @@ def plot_tracking(log: RunLog, path: Path | str, title: str = "Trajectory tracki
         ax.plot(log.time, np.degrees(log.knee_measured), color="0.75", linewidth=0.5, label="measured (sensor)")
     ax.plot(log.time, np.degrees(log.reference), "--", color="tab:red", label="reference")
     ax.plot(log.time, np.degrees(log.knee), color="tab:blue", label="actual", linewidth=1.2)
-    ax.legend(loc="upper right")
+    mark_events(ax, log.events, _span(log))
+    _legend(ax, log.events)
     return save_figure(figure, path)
 
 
@@ -64,14 +137,18 @@ def plot_error(log: RunLog, path: Path | str, title: str = "Tracking error") -> 
     figure, ax = _axes(title, "error (deg)")
     ax.plot(log.time, np.degrees(log.knee - log.reference), color="tab:blue", linewidth=0.9)
     ax.axhline(0.0, color="k", linewidth=0.5)
+    mark_events(ax, log.events, _span(log))
+    if log.events:
+        _legend(ax, log.events)
     return save_figure(figure, path)
 
 
-def _two_channels(log_values: np.ndarray, time: np.ndarray, path: Path | str, title: str, ylabel: str) -> Path:
+def _two_channels(log: RunLog, log_values: np.ndarray, path: Path | str, title: str, ylabel: str) -> Path:
     figure, ax = _axes(title, ylabel)
     for k, label in enumerate(_PMA_LABELS):
-        ax.plot(time, log_values[:, k], label=label, linewidth=0.9)
-    ax.legend(loc="upper right")
+        ax.plot(log.time, log_values[:, k], label=label, linewidth=0.9)
+    mark_events(ax, log.events, _span(log))
+    _legend(ax, log.events)
     return save_figure(figure, path)
 
 
@@ -99,12 +176,13 @@ def plot_pressures(log: RunLog, path: Path | str, title: str = "PMA pressures",
                    label=f"supply {supply_pressure_bar:g} bar")
         at_supply = np.any(log.pressures_bar >= supply_pressure_bar - PRESSURE_LIMIT_MARGIN_BAR, axis=1)
         _shade(ax, log.time, at_supply, "a PMA at the supply")
-    ax.legend(loc="upper right")
+    mark_events(ax, log.events, _span(log))
+    _legend(ax, log.events)
     return save_figure(figure, path)
 
 
 def plot_forces(log: RunLog, path: Path | str, title: str = "Cable forces") -> Path:
-    return _two_channels(log.cable_forces, log.time, path, title, "tension (N)")
+    return _two_channels(log, log.cable_forces, path, title, "tension (N)")
 
 
 def plot_duties(log: RunLog, path: Path | str, title: str = "Valve duties") -> Path:
@@ -115,8 +193,9 @@ def plot_duties(log: RunLog, path: Path | str, title: str = "Valve duties") -> P
     saturated = np.any(np.abs(log.duties) >= SATURATION_DUTY, axis=1)
     fraction = duty_saturation_fraction(log)
     _shade(ax, log.time, saturated, f"saturated ({100.0 * fraction:.0f} % of ticks)")
+    mark_events(ax, log.events, _span(log))
     ax.set_ylim(-1.1, 1.1)
-    ax.legend(loc="upper right")
+    _legend(ax, log.events)
     return save_figure(figure, path)
 
 
@@ -142,7 +221,8 @@ def plot_run(log: RunLog, out_dir: Path | str, title: str, supply_pressure_bar: 
 
 
 def plot_comparison(logs: Mapping[str, RunLog], path: Path | str, title: str) -> Path:
-    """Controllers side by side on one scenario: reference and knee angles (top), errors (bottom)."""
+    """Controllers side by side on one scenario: reference and knee angles (top), errors
+    (bottom); each controller's supervisor events marked on both, in its own line style."""
     figure = Figure(figsize=(8.0, 6.0), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
     first = next(iter(logs.values()))
@@ -155,9 +235,15 @@ def plot_comparison(logs: Mapping[str, RunLog], path: Path | str, title: str) ->
     bottom.set_ylabel("error (deg)")
     bottom.set_xlabel("time (s)")
     bottom.axhline(0.0, color="k", linewidth=0.5)
+    span = (min(float(log.time[0]) for log in logs.values()), max(float(log.time[-1]) for log in logs.values()))
+    styles = dict(zip((controller_label(n) for n in logs), ("-.", ":", "--", "-")))
+    events = [{**e, "who": controller_label(n)} for n, log in logs.items() for e in log.events]
+    mark_events(top, events, span, styles)
+    mark_events(bottom, events, span, styles, labels=False)
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
+    _legend(top, events)
+    bottom.legend(loc="upper right")
     return save_figure(figure, path)
 
 
