@@ -1,5 +1,6 @@
 """REPORT.md of a paper run: side-by-side tables, targets, the extended set ("beyond the
-paper") with its saturation statements, figures, videos, parameters, scenarios, versions.
+paper") with its saturation statements, the fault set's table, figures, videos, parameters,
+scenarios, versions.
 
 :func:`write_report` renders everything from the run records (the dicts of
 :func:`hurex_mj.analysis.metrics.compute_metrics`, plus `set` and the video fields of
@@ -19,6 +20,7 @@ from typing import Any, Sequence
 
 from hurex_mj import __version__
 from hurex_mj.analysis.claims import audit, claims_table, figure_caption, gain_study_sentence
+from hurex_mj.analysis.fault_table import fault_section
 from hurex_mj.analysis.metrics import PRESSURE_LIMIT_MARGIN_BAR, REVERSAL_DEADBAND, SATURATION_DUTY
 from hurex_mj.analysis.plots import plot_comparison, plot_saturation
 from hurex_mj.analysis.records import controller_label as label
@@ -40,6 +42,7 @@ from hurex_mj.analysis.report_tables import (
 from hurex_mj.analysis.targets import evaluate_targets
 from hurex_mj.core.files import write_text
 from hurex_mj.physics.params import parameter_table
+from hurex_mj.plant.faults import describe
 from hurex_mj.sim.runlog import RunLog
 
 
@@ -91,13 +94,16 @@ def _figures(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence[str]
 
 
 def _plant_changes(scenarios: Sequence[Any]) -> str:
-    lines = ["| scenario | plant (twin) differs from the controllers' nominal model | sensors | disturbances |",
-             "|---|---|---|---|"]
+    """The scenarios table; a faults column when any scenario has faults."""
+    with_faults = any(getattr(s, "faults", ()) for s in scenarios)
+    lines = ["| scenario | plant (twin) differs from the controllers' nominal model | sensors | disturbances |"
+             + (" faults |" if with_faults else ""), "|---|---|---|---|" + ("---|" if with_faults else "")]
     for s in scenarios:
         changes = ", ".join(f"`{k}` = {v:g}" for k, v in s.plant_changes.items()) or "none (plant = nominal)"
         sensors = ", ".join(f"`{k}` = {v}" for k, v in s.sensor_settings.items()) or "ideal"
         loads = "; ".join(repr(d) for d in s.disturbances) or "none"
-        lines.append(f"| `{s.name}` | {changes} | {sensors} | {loads} |")
+        faults = f" {'; '.join(describe(f) for f in s.faults) or 'none'} |" if with_faults else ""
+        lines.append(f"| `{s.name}` | {changes} | {sensors} | {loads} |{faults}")
     return "\n".join(lines)
 
 
@@ -152,7 +158,8 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     sets = dict(getattr(result, "sets", None) or {})
     set_name = {s.name: sets.get(s.name, s.set_name) for s in scenarios}
     paper = [s for s in scenarios if set_name[s.name] == "paper"]
-    extended = [s for s in scenarios if set_name[s.name] != "paper"]
+    faults = [s for s in scenarios if set_name[s.name] == "faults"]
+    extended = [s for s in scenarios if set_name[s.name] not in ("paper", "faults")]
     by = index_runs(result.records)
     when = dt.datetime.fromtimestamp(started or 0.0, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     horizon = (f"**Duration override: {duration:g} s per run** (the targets are meant for the full-length runs)."
@@ -169,8 +176,9 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     sections = [
         "# hurex-mj: the paper's experiments on the MuJoCo twin",
         f"Command: `{command or 'hurex-mj paper'}`  \nStarted: {when}  \nWall time: {result.elapsed_s:.1f} s for "
-        f"{len(result.records)} runs ({len(result.failures)} failed): {len(paper)} paper-set and {len(extended)} "
-        f"extended-set scenarios x {len(controllers)} controllers.  \n{horizon}{video_line}",
+        f"{len(result.records)} runs ({len(result.failures)} failed): {len(paper)} paper-set"
+        + (f", {len(extended)} extended-set and {len(faults)} fault-set" if faults else f" and {len(extended)} extended-set")
+        + f" scenarios x {len(controllers)} controllers.  \n{horizon}{video_line}",
         "Metrics (see `hurex_mj/analysis/metrics.py`): tracking error is the twin's **true** knee angle minus the reference "
         "(never the noisy measurement), over the **whole run**: every run starts at rest at the reference's "
         "initial angle, and the start-up transient (the sine starts moving at 0.055 rad/s) is included, not "
@@ -192,10 +200,14 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
                                      {s.name: s.figure for s in paper})
         sections += _paper_sections(out_dir, roles, controllers, records)
     else:
-        sections.append("## The paper set\n\nNot run (`--set extended`): no targets were checked.")
+        ran = [n for n, group in (("extended", extended), ("faults", faults)) if group]
+        which = f"`--set {ran[0]}`" if len(ran) == 1 else "this command ran the extended and fault sets"
+        sections.append(f"## The paper set\n\nNot run ({which}): none of the paper's claims or targets was checked.")
     if extended:
         sections += _extended_sections(out_dir, extended, controllers, result.records)
         sections += _mismatch_section(scenarios, controllers, result.records)
+    if faults:
+        sections += fault_section(out_dir, [s.name for s in faults], controllers, result.records, result.failures)
     sections += [
         _failures(result.failures),
         "## Scenarios", _plant_changes(scenarios),
@@ -208,7 +220,8 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
         "## Figures", "Reference vs actual knee angle for each controller (top) and the tracking errors (bottom), "
                       "in the style of the paper's Figs 6-11; per-run figures, videos and logs are linked below each. "
                       "In `duties.png` the ticks where a valve is saturated are shaded; `pressures.png` shows the "
-                      "supply pressure.",
+                      "supply pressure. The safety supervisor's events are marked on every time axis (a vertical line "
+                      "per event, coloured by cause; `metrics.json` lists them with the values that tripped them).",
         _figures(out_dir, scenarios, controllers, by),
         "## Parameters (nominal model; the controllers are built with it)", parameter_table(),
         "## Scenario files", _scenario_files(scenarios),

@@ -37,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=output_path, default=Path("out/paper"), help="output folder (default: out/paper)")
     parser.add_argument("--set", dest="set_name", choices=SET_CHOICES, default=None,
                         help="paper: the paper's experiments (with the targets); extended: beyond the paper (step, "
-                             "chirp, gait trainer, patient); all: both, the paper set first (default)")
+                             "chirp, gait trainer, patient); all: both, the paper set first (default); faults: the "
+                             "fault set (scenarios/faults, with REPORT.md's fault table)")
     parser.add_argument("--backend", type=field_type(Choice(BACKENDS), "a backend name"), default=None,
                         help="physics callbacks: native (numba-compiled) or python (the reference, same results, "
                              "slower); default: each scenario's [run] backend, native unless it says otherwise")

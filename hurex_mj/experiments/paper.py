@@ -5,7 +5,7 @@
 | `<scenario>/<controller>/...` | each run's files (:mod:`hurex_mj.experiments.runs`) |
 | `<scenario>/comparison.png` | the controllers side by side |
 | `saturation_<set>.png` | valve saturation and the PMA pressure range against the supply, every run of the set |
-| `metrics.json` | list of every finished run's record (rewritten after each run) |
+| `metrics.json` | list of every finished run's record (rewritten after each run), with its supervisor events |
 | `failures.json` | runs that raised, with the error and traceback (an empty list when none did) |
 | `REPORT.md` | tables, targets, figures, videos, parameters, scenario files, versions |
 
@@ -48,7 +48,7 @@ class PaperResult:
     failures: list[dict[str, Any]] = field(default_factory=list)
     elapsed_s: float = 0.0
     report: Path | None = None
-    #: scenario name -> "paper" or "extended"
+    #: scenario name -> "paper", "extended" or "faults"
     sets: dict[str, str] = field(default_factory=dict)
     video: VideoSettings | None = None
     #: Earlier records of the output folder's metrics.json kept because this run did not redo them.
@@ -118,8 +118,9 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
               sets: str | None = None, video: VideoSettings | None = None,
               with_gain_study: bool = True, backend: str | None = None) -> PaperResult:
     """Run the paper set and the extended set (`sets`: "paper", "extended" or "all", the
-    default; or `scenarios`, see :func:`select_scenarios`) with `controllers`; write every
-    run, metrics.json and REPORT.md.
+    default, or "faults", the fault set; or `scenarios`, see :func:`select_scenarios`) with
+    `controllers`; write every run, metrics.json and REPORT.md (with the fault set's table
+    when fault scenarios ran).
 
     Every scenario file is loaded (validated) before anything runs, so a bad file fails
     at once; so do bad `video` settings (ValueError) and, with `video`, a machine where no
@@ -146,7 +147,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     result = PaperResult(out_dir, sets=set_names, video=video)
     started = time.time()
     tic = time.perf_counter()
-    counts = ", ".join(f"{sum(1 for v in set_names.values() if v == k)} {k}" for k in ("paper", "extended")
+    counts = ", ".join(f"{sum(1 for v in set_names.values() if v == k)} {k}" for k in ("paper", "extended", "faults")
                        if k in set_names.values())
     _say(stream, f"hurex-mj paper: {len(jobs)} runs ({len(loaded)} scenarios: {counts}; x {len(controllers)} "
                  f"controllers), {workers} worker(s){', with video' if video else ''}, output in {out_dir}")
@@ -232,6 +233,8 @@ def _summary(outcome: dict[str, Any]) -> str:
                 f"air {r['air_used_g']:.2f} g, saturated {100.0 * r['duty_saturation_fraction']:.0f} %, {r['wall_s']:.1f} s")
         if "video_frames" in r:
             text += f", video {r['video_frames']} frames at {r['video_render_fps']:.0f} frames/s"
+        if r.get("event_count"):
+            text += f", {r['event_count']} supervisor event(s) from {r['first_event_s']:.2f} s ({r['first_event_cause']})"
         return text
     e = outcome["error"]
     return f"{e['scenario']} / {e['controller']}: FAILED ({e['type']}): {e['message']}"
