@@ -152,14 +152,17 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
     """The REPORT.md text: the paper set (tables, targets) and the extended set ("beyond
     the paper": table, saturation statements, spasticity), then figures, videos, etc.
 
-    A scenario's set comes from ``result.sets`` (name -> "paper" / "extended"), else
-    from its tags (``scenario.set_name``).
+    A scenario's set comes from ``result.sets`` (name -> "paper" / "extended" / "faults"),
+    else from its tags (``scenario.set_name``); one with faults outside the paper set is
+    reported in the fault table.
     """
     sets = dict(getattr(result, "sets", None) or {})
     set_name = {s.name: sets.get(s.name, s.set_name) for s in scenarios}
     paper = [s for s in scenarios if set_name[s.name] == "paper"]
-    faults = [s for s in scenarios if set_name[s.name] == "faults"]
-    extended = [s for s in scenarios if set_name[s.name] not in ("paper", "faults")]
+    # a scenario with faults outside the paper set (a user's file too) belongs in the fault table
+    faults = [s for s in scenarios if set_name[s.name] == "faults" or (set_name[s.name] != "paper" and getattr(s, "faults", ()))]
+    grouped = {s.name for s in paper + faults}
+    extended = [s for s in scenarios if s.name not in grouped]
     by = index_runs(result.records)
     when = dt.datetime.fromtimestamp(started or 0.0, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     horizon = (f"**Duration override: {duration:g} s per run** (the targets are meant for the full-length runs)."

@@ -234,7 +234,9 @@ def test_fault_set_peak_pressure_never_above_the_ceiling(fault_set):
         assert record["fault"]["peak_pressure_bar"] == peak
         if peak > scenario.safety.pressure_ceiling:
             above[(name, controller)] = peak
-    assert {name for name, _ in above} == KNOWN_ABOVE_CEILING, above
+    assert {name for name, _ in above} == KNOWN_ABOVE_CEILING, (
+        f"runs above the ceiling {above}; KNOWN_ABOVE_CEILING (a defect of the brace safe state) lists "
+        f"{sorted(KNOWN_ABOVE_CEILING)}: a run fixed leaves it, a new one is a regression")
     assert max(above.values(), default=0.0) < 6.001
 
 
