@@ -80,7 +80,7 @@ def detectable_within_target() -> tuple[str, ...]:
 def verdicts(figures: Mapping[str, Any]) -> dict[str, bool | None]:
     """Each target of the module's table for one run's fault figures (None: no target applies)."""
     detected = bool(figures["detected"])
-    sensor = figures["fault"] in sensor_fault_kinds()
+    sensor = figures["fault"] in sensor_fault_kinds() and figures.get("fault_reached", True)
     detection = _finite(figures.get("detection_ms"))
     ticks = _finite(figures.get("safe_state_ticks_after_detection"))
     return {
@@ -140,7 +140,7 @@ def fault_section(out_dir: Path | str, names: Sequence[str], controllers: Sequen
                     tally[key][1] += 1
             if v["detection"] is False and f["detected"]:
                 late.append((name, c, f))
-            if not f["detected"]:
+            if not f["detected"] and f.get("fault_reached", True):
                 undetected.setdefault(f["fault"], []).append(f"`{name}` / {label(c)}")
             if v["pressure"] is False:
                 over.append((name, c, f))
@@ -184,7 +184,8 @@ def _row(name: str, controller: str, record: Mapping[str, Any], f: Mapping[str, 
     over = float(f["peak_pressure_bar"]) - float(f["pressure_ceiling_bar"])
     pressure = (f"{f['peak_pressure_bar']:.4f} / {f['pressure_ceiling_bar']:.2f}: {_met(v['pressure'])}"
                 + (f" (+{1e3 * over:.2g} mbar)" if over > 0.0 else ""))
-    cause = f"`{f['cause']}`" if f["detected"] else "not detected"
+    cause = (f"`{f['cause']}`" if f["detected"] else
+             "not detected" if f.get("fault_reached", True) else "the run ended before the fault")
     if f["events_before_fault"]:
         cause += f" ({f['events_before_fault']} event(s) before the fault)"
     return (f"| `{name}` | {label(controller)} | `{f['fault']}` at {f['fault_start_s']:g} s | {cause} | {detection} | "

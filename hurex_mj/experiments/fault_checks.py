@@ -93,6 +93,7 @@ def fault_figures(log: Any, scenario: Scenario) -> dict[str, Any]:
         "fault_where": fault.where if fault is not None else "",
         "fault_description": "; ".join(describe(f) for f in faults),
         "fault_start_s": start,
+        "fault_reached": bool(fault is not None and log.time[-1] >= start - TIME_EPS_S),
         "detected": first is not None,
         "events_before_fault": len(events) - len(after_start),
         "cause": first["cause"] if first is not None else "",

@@ -141,6 +141,13 @@ def test_an_event_before_the_fault_is_a_false_alarm_not_a_detection():
     assert fault_table.verdicts(f)["detection"] is False
 
 
+def test_a_run_that_ends_before_the_fault_has_no_detection_to_judge(tmp_path):
+    record = execute("sine_encoder_spike", "pid", tmp_path, duration=2.0, figures=False)
+    assert record["fault"]["fault_reached"] is False and fault_table.verdicts(record["fault"])["detection"] is None
+    text = "\n".join(fault_table.fault_section(tmp_path, ["sine_encoder_spike"], ["pid"], [record], []))
+    assert "the run ended before the fault" in text and "Not detected" not in text
+
+
 def test_pressure_and_knee_verdicts_follow_the_limits():
     pressures = np.full((300, 2), 1.5)
     pressures[200, 1] = 6.0001
