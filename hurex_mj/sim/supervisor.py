@@ -14,7 +14,8 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 | frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` (leaky sum, 0.5 s) |
 | encoder vs velocity | `encoder_velocity_mismatch` | encoder motion minus the velocity channel's, leaky sum, beyond `frozen_tolerance` (a drift) |
 | load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance`, `persistence` ticks in a row |
-| pressure model (eqs 7-9, 14) | `pressure_rise` (filling with no inlet asked), `pressure_stuck` (not venting), `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus 10 % of the predicted changes |
+| pressure model (eqs 7-9, 14) | `pressure_rise` (filling with no inlet asked), `pressure_stuck` (not venting), `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus `pressure_model_error` of the predicted changes |
+| runaway confirmed | `pressure_runaway` | after a `pressure_rise` or `pressure_ceiling` trip, while held: that PMA's pressure keeps rising beyond the model's prediction for the duties sent (summed since the trip, the same tolerance) |
 | watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
 
 On the first violation it latches a safe state until :meth:`Supervisor.reset`:
@@ -27,9 +28,12 @@ On the first violation it latches a safe state until :meth:`Supervisor.reset`:
 | `brace` | the PMA whose pressure rose by itself exhausts fully, its antagonist fills fully | a stuck-open inlet cannot be closed; co-contraction balances it near mid-range, at most at the supply (<= the rating) |
 
 Which one per cause: :data:`SAFE_STATE_BY_CAUSE` (chosen from the simulation study of
-:mod:`hurex_mj.experiments.safe_states`). While latched, a measured pressure above the
-ceiling still opens that PMA's exhaust. Every event is logged once per cause with time,
-cause, the values that tripped it and the reaction.
+:mod:`hurex_mj.experiments.safe_states`, ``docs/faults.md``). A pressure above the model
+or the ceiling is first only a suspicion (a false alarm, or a valve that fails to vent,
+looks the same for a tick): it gets `hold`, the gentlest state, and escalates to `brace`
+(event `pressure_runaway`) only when the held PMA keeps filling. While latched, a
+measured pressure above the ceiling still opens that PMA's exhaust. Every event is logged
+once per cause with time, cause, the values that tripped it and the reaction.
 """
 
 from __future__ import annotations
@@ -46,19 +50,24 @@ from hurex_mj.physics.params import TwinParams
 SAFE_STATES = ("hold", "vent", "descent", "brace")
 #: Per-tick factor of the leaky sums of the encoder checks: a 50-tick (0.5 s) time constant.
 LEAK = 0.98
-#: The safe state of each cause (see the study in REPORT.md, ``hurex-mj paper --set faults``):
-#: a fault of the sensors or of the controller leaves the pneumatics sound, so closing the
-#: valves keeps the leg still; a fault of the pneumatics (pressure not where the model puts
-#: it) cannot be held: a PMA losing air is emptied slowly with its antagonist (vent), one
-#: filling by itself is balanced by filling its antagonist (brace).
+#: The safe state of each cause (the study in ``docs/faults.md``,
+#: :mod:`hurex_mj.experiments.safe_states`): a fault of the sensors or of the controller
+#: leaves the pneumatics sound, so closing the valves keeps the leg still; a PMA losing air
+#: cannot be held and is emptied slowly with its antagonist (vent). A pressure above the
+#: model or the ceiling is held first (:data:`SUSPECTED_RUNAWAY`); only a confirmed
+#: runaway, a held PMA filling by itself, is balanced by filling its antagonist (brace).
 SAFE_STATE_BY_CAUSE = {
-    "pressure_ceiling": "brace", "pressure_rise": "brace", "pressure_stuck": "hold", "pressure_fall": "vent", "force_mismatch": "hold",
+    "pressure_ceiling": "hold", "pressure_rise": "hold", "pressure_runaway": "brace", "pressure_stuck": "hold",
+    "pressure_fall": "vent", "force_mismatch": "hold",
     "knee_soft_limit": "hold", "knee_velocity_limit": "hold", "cable_torque_limit": "hold",
     "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold", "encoder_velocity_mismatch": "hold",
     "controller_exception": "hold", "controller_missed_tick": "hold", "controller_late_tick": "hold",
     "controller_nonfinite": "hold",
 }
 CAUSES = tuple(SAFE_STATE_BY_CAUSE)
+#: The causes that name one PMA as a suspected runaway: held, watched, escalated to
+#: ``pressure_runaway`` when the held PMA keeps filling.
+SUSPECTED_RUNAWAY = ("pressure_ceiling", "pressure_rise")
 
 
 @dataclass(frozen=True)
@@ -87,8 +96,12 @@ class SafetySettings:
     force_tolerance: float = declare(40.0, Field("N", 0.0, 1000.0, "chosen", low_open=True),
                                      "load cell vs eq 10")
     pressure_tolerance: float = declare(0.06, Field("bar", 0.0, 6.0, "chosen", low_open=True),
-                                        "pressure vs the pneumatic model, summed over the window (plus 10 % of "
-                                        "the predicted change)")
+                                        "pressure vs the pneumatic model, summed over the window (plus "
+                                        "`pressure_model_error` of the predicted change)")
+    pressure_model_error: float = declare(0.1, Field("-", 0.0, 1.0, "chosen: a valve flowing 10 % off the nominal "
+                                                     "model's eq 7 is model error, further off a fault"),
+                                          "fraction of the predicted pressure change the pressure check allows "
+                                          "as the nominal model's error (valve area, discharge coefficient)")
     pressure_window: int = declare(20, Field("ticks", 1, 1000, "chosen: 200 ms", integer=True),
                                    "ticks the pressure residual is summed over")
     persistence: int = declare(2, Field("ticks", 1, 100, "chosen", integer=True),
@@ -132,12 +145,15 @@ class Supervisor:
         # pressure sensors' noise (1 sigma, bar) widens it by 6 sigma of that difference
         self._pressure_tolerance = s.pressure_tolerance + 6.0 * math.sqrt(2.0) * pressure_noise
         self.sample_time = float(sample_time)
-        self._air = nominal.pneumatics()
+        self._air = air = nominal.pneumatics()
+        self._flow = (air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked)
+        self._supply, self._atm = air.supply_pa, air.atmosphere_pa
+        self._gamma, self._rt = air.gamma, air.gas_constant * air.temperature
         self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
         self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
         self._radius = nominal.pulley_radius
-        self._atm = nominal.atmosphere_pa
         self._limits = (s.knee_min, s.knee_max, s.velocity_limit, s.torque_limit, s.pressure_ceiling)
+        self._forced: tuple[float, str, int] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -149,13 +165,27 @@ class Supervisor:
         self._prediction: tuple[float, float] | None = None
         self._frozen_since = self._disagreement = 0.0
         self._runaway: int | None = None  # the PMA whose pressure rose beyond the model
+        #: a held suspected runaway: [pressure at the trip, residual since, predicted changes since, trip tick]
+        self._suspect: list | None = None
         self._sent: tuple[float, float] = (0.0, 0.0)  # the duties of the last tick
         self._strikes = {"force": [0, 0]}
         window = self.settings.pressure_window
         self._residuals = ([0.0] * window, [0.0] * window)
         self._changes = ([0.0] * window, [0.0] * window)
+        self._sums = [0.0, 0.0, 0.0, 0.0]  # running sums of the two windows: residual 0, 1, change 0, 1
         self._tick = 0
         self.clamped_ticks = 0
+        #: The largest window residual over its threshold so far (>= 1 is a trip): the margin
+        #: a fault-free run leaves before a false alarm.
+        self.pressure_peak_ratio = 0.0
+
+    def force(self, t: float, cause: str, pma: int = 0) -> None:
+        """Trip `cause` (naming PMA `pma` for the pressure causes) at the first tick at or
+        after `t` s, whatever the measurements: a false alarm on purpose, for studying what
+        a safe state does to a healthy knee. Part of the run's set-up: :meth:`reset` keeps it."""
+        if cause not in CAUSES:
+            raise ValueError(f"cause {cause!r} is not one of {', '.join(CAUSES)}")
+        self._forced = (float(t), cause, int(pma))
 
     @property
     def tripped(self) -> bool:
@@ -169,6 +199,9 @@ class Supervisor:
         f0, f1 = float(m.cable_forces[0]), float(m.cable_forces[1])
         p0, p1 = float(m.pressures_bar[0]), float(m.pressures_bar[1])
         finite = math.isfinite(knee + velocity + f0 + f1 + p0 + p1)
+        if self._forced is not None and t >= self._forced[0] and self._forced[1] not in self._causes:
+            self._runaway = self._forced[2]
+            self._trip(t, self._forced[1], (("forced", 1.0), ("pma", float(self._forced[2]))), detail="forced")
         if not finite:  # first: a controller fed NaN answers NaN, and the cause is the sensor
             self._trip(t, "sensor_nan", (("knee_rad", knee), ("knee_velocity_rad_s", velocity), ("force0_n", f0),
                                          ("force1_n", f1), ("p0_bar", p0), ("p1_bar", p1)))
@@ -212,52 +245,77 @@ class Supervisor:
         torque = abs(f0 - f1) * self._radius
         if torque > tmax:
             self._trip(t, "cable_torque_limit", (("torque_nm", torque), ("limit_nm", tmax)))
-        if p0 > ceiling or p1 > ceiling:
-            self._runaway = 0 if p0 > p1 else 1
+        if (p0 > ceiling or p1 > ceiling) and "pressure_ceiling" not in self._causes:
+            if self._runaway is None:  # the first PMA named stays the one braced against
+                self._runaway = 0 if p0 > p1 else 1
             self._trip(t, "pressure_ceiling", (("p0_bar", p0), ("p1_bar", p1), ("ceiling_bar", ceiling)))
 
     def _plausibility(self, t, knee, velocity, f0, f1, p0, p1) -> None:
-        s, last = self.settings, self._last
+        last = self._last
         if last is not None:
-            moved = knee - last[0]
-            expected = 0.5 * (velocity + last[1]) * self.sample_time
-            if abs(moved - expected) > self._jump_tolerance:
-                self._trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last[0]),
-                                               ("expected_motion_rad", expected)))
-            # leaky sums (time constant LEAK_TICKS ticks): sensor noise stays bounded, a fault builds up
-            self._frozen_since = (self._frozen_since * LEAK + expected) if moved == 0.0 else 0.0
-            if abs(self._frozen_since) > self._encoder_tolerance:
-                self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
-            self._disagreement = self._disagreement * LEAK + (moved - expected)
-            if abs(self._disagreement) > self._encoder_tolerance:
-                self._trip(t, "encoder_velocity_mismatch", (("knee_rad", knee),
-                                                            ("disagreement_rad", self._disagreement)))
+            self._encoder_checks(t, knee, velocity, last)
         initial, radius = self._eq14
         contractions = (initial + radius * (knee + EQ14_OFFSET_RAD), initial + radius * (EQ14_OFFSET_RAD - knee))
+        tolerance = self.settings.force_tolerance
         for k, (force, pressure) in enumerate(((f0, p0), (f1, p1))):
             expected = kernel.force_n(contractions[k] * PERCENT_PER_M, pressure)
-            if abs(force - expected) > s.force_tolerance:
+            if abs(force - expected) > tolerance:
                 self._strike(t, "force", k, "force_mismatch", (("pma", float(k)), ("force_n", force),
                                                                 ("eq10_force_n", expected), ("pressure_bar", pressure)))
             else:
                 self._strikes["force"][k] = 0
-        prediction = self._prediction
-        if prediction is not None and last is not None:
-            window = s.pressure_window
-            slot = self._tick % window
-            for k, pressure in enumerate((p0, p1)):
-                predicted = prediction[k]
-                residuals, changes = self._residuals[k], self._changes[k]
-                residuals[slot], changes[slot] = pressure - predicted, abs(predicted - last[2 + k])
-                total = sum(residuals)  # telescopes: the measurement noise does not add up
-                if abs(total) > self._pressure_tolerance + 0.1 * sum(changes):
-                    # filling by itself (rising with no inlet asked) vs a valve that does not vent
-                    filling = total > 0.0 and pressure > last[2 + k] and self._sent[k] <= 0.0
-                    self._runaway = k if filling else None
-                    cause = "pressure_fall" if total < 0.0 else ("pressure_rise" if filling else "pressure_stuck")
-                    self._trip(t, cause, (("pma", float(k)), ("pressure_bar", pressure),
-                                                        ("predicted_bar", predicted), ("window_residual_bar", total)))
-            self._tick += 1
+        if self._prediction is not None and last is not None:
+            self._pressure_checks(t, (p0, p1), last)
+
+    def _encoder_checks(self, t, knee, velocity, last) -> None:
+        moved = knee - last[0]
+        expected = 0.5 * (velocity + last[1]) * self.sample_time
+        if abs(moved - expected) > self._jump_tolerance:
+            self._trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last[0]),
+                                           ("expected_motion_rad", expected)))
+        # leaky sums (time constant 1 / (1 - LEAK) ticks): sensor noise stays bounded, a fault builds up
+        self._frozen_since = (self._frozen_since * LEAK + expected) if moved == 0.0 else 0.0
+        if abs(self._frozen_since) > self._encoder_tolerance:
+            self._trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self._frozen_since)))
+        self._disagreement = self._disagreement * LEAK + (moved - expected)
+        if abs(self._disagreement) > self._encoder_tolerance:
+            self._trip(t, "encoder_velocity_mismatch", (("knee_rad", knee), ("disagreement_rad", self._disagreement)))
+
+    def _pressure_checks(self, t, pressures, last) -> None:
+        """Each PMA's pressure against the model's prediction for the duties sent: the
+        window (a trip) and, for a held suspect, the sum since the trip (an escalation)."""
+        slot, sums = self._tick % self.settings.pressure_window, self._sums
+        error, tolerance = self.settings.pressure_model_error, self._pressure_tolerance
+        for k, pressure in enumerate(pressures):
+            predicted = self._prediction[k]
+            residual, change = pressure - predicted, abs(predicted - last[2 + k])
+            residuals, changes = self._residuals[k], self._changes[k]
+            sums[k] += residual - residuals[slot]  # running sums: the window's residual telescopes,
+            sums[2 + k] += change - changes[slot]  # so the measurement noise does not add up
+            residuals[slot], changes[slot] = residual, change
+            total, allowed = sums[k], tolerance + error * sums[2 + k]
+            ratio = abs(total) / allowed
+            if ratio > self.pressure_peak_ratio:
+                self.pressure_peak_ratio = ratio
+            if ratio > 1.0:
+                # filling by itself (rising with no inlet asked) vs a valve that does not vent
+                filling = total > 0.0 and pressure > last[2 + k] and self._sent[k] <= 0.0
+                cause = "pressure_fall" if total < 0.0 else ("pressure_rise" if filling else "pressure_stuck")
+                if cause not in self._causes:
+                    if filling and self._runaway is None:
+                        self._runaway = k
+                    self._trip(t, cause, (("pma", float(k)), ("pressure_bar", pressure), ("predicted_bar", predicted),
+                                          ("window_residual_bar", total)))
+            suspect = self._suspect
+            if suspect is not None and k == self._runaway and self._tick != suspect[3]:
+                if suspect[0] is None:  # from the reading of the trip's tick on
+                    suspect[0] = last[2 + k]
+                suspect[1] += residual
+                suspect[2] += change
+                if suspect[1] > tolerance + error * suspect[2] and pressure > suspect[0]:
+                    self._escalate(t, (("pma", float(k)), ("pressure_bar", pressure), ("pressure_at_trip_bar", suspect[0]),
+                                       ("residual_since_trip_bar", suspect[1])))
+        self._tick += 1
 
     def _strike(self, t, check: str, k: int, cause: str, values) -> None:
         strikes = self._strikes[check]
@@ -275,9 +333,23 @@ class Supervisor:
             reaction = f"safe state {self.state}"
         else:
             reaction = f"already in safe state {self.state}"
+        if cause in SUSPECTED_RUNAWAY and self.state == "hold" and self._suspect is None and self._runaway is not None:
+            k = self._runaway
+            self._suspect = [None, 0.0, 0.0, self._tick]
+            reaction += f", watching PMA {k} for a runaway"
         if detail:
             reaction += f" ({detail})"
         self.events.append(Event(float(t), cause, tuple((k, float(v)) for k, v in values), reaction))
+
+    def _escalate(self, t: float, values) -> None:
+        """A held suspect keeps filling: a confirmed runaway (``pressure_runaway``)."""
+        self._suspect = None
+        self._causes.add("pressure_runaway")
+        before = self.state
+        if self.settings.safe_state == "auto":
+            self.state = SAFE_STATE_BY_CAUSE["pressure_runaway"]
+        reaction = f"escalated from {before} to {self.state}" if self.state != before else f"kept {before} (forced)"
+        self.events.append(Event(float(t), "pressure_runaway", tuple((k, float(v)) for k, v in values), reaction))
 
     # ---- what the valves get ----
     def _safe_duties(self, velocity: float) -> tuple[float, float]:
@@ -342,4 +414,4 @@ class Supervisor:
         return (pressure - self._atm) / PA_PER_BAR
 
 
-__all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES"]
+__all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES", "SUSPECTED_RUNAWAY"]

@@ -1,0 +1,97 @@
+"""The safe-state study: the fault set with each safe state forced, and false alarms injected on a healthy plant.
+
+:func:`fault_set` runs the fault set (``scenarios/faults``, or any names) with one
+controller, the supervisor's safe state left to its per-cause choice (``"auto"``) or
+forced to one of :data:`~hurex_mj.sim.supervisor.SAFE_STATES`, and returns
+:func:`~hurex_mj.experiments.fault_checks.fault_figures` for each run.
+:func:`false_alarm` runs fault-free scenarios with a trip forced at a time
+(:meth:`hurex_mj.sim.supervisor.Supervisor.force`), to show what a false alarm does to a
+healthy knee. :func:`table` formats either as the fixed-width rows of ``docs/faults.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from hurex_mj.experiments.fault_checks import fault_figures
+from hurex_mj.experiments.sets import set_scenarios
+from hurex_mj.sim.batch import LoopSpec, run_lockstep
+from hurex_mj.sim.build import build
+from hurex_mj.sim.scenario import Scenario, load_scenario
+
+
+def _runs(scenarios: Sequence[Scenario], controller: str, threads: int, forced: tuple | None = None) -> list:
+    specs = []
+    for scenario in scenarios:
+        setup = build(scenario, controller)
+        if setup.supervisor is None:
+            raise ValueError(f"scenario {scenario.name!r} runs without the supervisor ([safety] enabled = false)")
+        if forced is not None:
+            setup.supervisor.force(*forced)
+        specs.append(LoopSpec(setup.twin, setup.controller, setup.reference, setup.duration,
+                              setup.initial_mean_force, setup.supervisor, setup.faults))
+    return run_lockstep(specs, threads=threads, errors="return")
+
+
+def _with_safe_state(scenario: Scenario, safe_state: str) -> Scenario:
+    return dataclasses.replace(scenario, safety=dataclasses.replace(scenario.safety, safe_state=safe_state))
+
+
+def fault_set(names: Sequence[str] | None = None, controller: str = "ff_pid", safe_state: str = "auto",
+              threads: int = 1) -> list[dict[str, Any]]:
+    """The fault-set figures of `names` (default: the whole fault set) with `safe_state`;
+    a run that failed gives a row with its ``error``."""
+    scenarios = [_with_safe_state(load_scenario(n), safe_state) for n in (names or set_scenarios("faults"))]
+    rows = []
+    for scenario, log in zip(scenarios, _runs(scenarios, controller, threads)):
+        if isinstance(log, Exception):
+            rows.append({"scenario": scenario.name, "error": str(log)})
+        else:
+            rows.append({"scenario": scenario.name, **fault_figures(log, scenario)})
+    return rows
+
+
+def false_alarm(names: Sequence[str], at_s: float, cause: str, pma: int = 0, controller: str = "ff_pid",
+                safe_state: str = "auto", threads: int = 1) -> list[dict[str, Any]]:
+    """Fault-free scenarios `names` with a `cause` trip on PMA `pma` forced at `at_s` s (the
+    safe state per cause, or `safe_state` for every cause): the figures from the trip on
+    (knee range and peak speed after it, the knee at the trip, the peak pressure after it)."""
+    scenarios = [_with_safe_state(load_scenario(n), safe_state) for n in names]
+    rows = []
+    for scenario, log in zip(scenarios, _runs(scenarios, controller, threads, (at_s, cause, pma))):
+        if isinstance(log, Exception):
+            rows.append({"scenario": scenario.name, "error": str(log)})
+            continue
+        figures = fault_figures(log, scenario)
+        after = log.time >= at_s - 1e-9
+        knee = np.degrees(log.knee[after])
+        figures.update(fault_start_s=at_s, fault=f"forced {cause}", knee_min_deg=float(knee.min()),
+                       knee_max_deg=float(knee.max()), knee_at_trip_deg=float(knee[0]),
+                       peak_velocity_after_deg_s=float(np.max(np.abs(np.degrees(log.knee_velocity[after])))),
+                       peak_pressure_bar=float(np.max(log.pressures_bar[after])),
+                       detection_ms=(figures["events"][0]["time_s"] - at_s) * 1e3 if figures["events"] else math.nan)
+        rows.append({"scenario": scenario.name, **figures})
+    return rows
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as fixed-width lines: detection, first cause and reaction, escalations,
+    peak pressure, knee range, peak speed after the fault, within the limits."""
+    lines = []
+    for r in rows:
+        if "error" in r:
+            lines.append(f"{r['scenario']:34s} ERROR {r['error']}")
+            continue
+        later = [e["cause"] for e in r["events"][1:] if e["cause"] == "pressure_runaway"]
+        lines.append(f"{r['scenario']:34s} det={r['detection_ms']:7.0f}ms {r['cause']:26s} {r['reaction'][:30]:30s} "
+                     f"{'-> ' + later[0] if later else '':19s} p={r['peak_pressure_bar']:.2f} "
+                     f"knee={r['knee_min_deg']:6.1f}..{r['knee_max_deg']:5.1f} v={r['peak_velocity_after_deg_s']:6.1f} "
+                     f"ok={r['within_limits']} n={len(r['events'])}")
+    return "\n".join(lines)
+
+
+__all__ = ["fault_set", "false_alarm", "table"]
