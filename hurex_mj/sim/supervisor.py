@@ -68,6 +68,11 @@ CAUSES = tuple(SAFE_STATE_BY_CAUSE)
 #: The causes that name one PMA as a suspected runaway: held, watched, escalated to
 #: ``pressure_runaway`` when the held PMA keeps filling.
 SUSPECTED_RUNAWAY = ("pressure_ceiling", "pressure_rise")
+#: The nominal device's largest net cable torque, N m: one PMA at the 6 bar supply, the
+#: other exhausted (eq 10 at eq 14's contractions), the largest over the +-1.5 rad knee
+#: range of :func:`hurex_mj.physics.statics.cable_torque_limits` (118.4 N m), rounded up.
+#: A larger torque on the load cells is one the PMAs cannot give: a sensor or cable fault.
+DEVICE_TORQUE_NM = 120.0
 
 
 @dataclass(frozen=True)
@@ -86,7 +91,8 @@ class SafetySettings:
                                  "the knee must stay within the soft limits plus this after a trip")
     velocity_limit: float = declare(5.236, Field("rad/s", 0.0, 100.0, "chosen: 300 deg/s", low_open=True),
                                     "largest knee speed allowed")
-    torque_limit: float = declare(25.0, Field("N m", 0.0, 200.0, "chosen: above the device's ~20 N m", low_open=True),
+    torque_limit: float = declare(DEVICE_TORQUE_NM, Field("N m", 0.0, 200.0, "the device: the largest torque its "
+                                                          "PMAs give at the supply (DEVICE_TORQUE_NM)", low_open=True),
                                   "largest net cable torque allowed")
     jump_tolerance: float = declare(0.0262, Field("rad", 0.0, 1.0, "chosen: 1.5 deg", low_open=True),
                                     "encoder motion per tick beyond its velocity channel")
@@ -414,4 +420,5 @@ class Supervisor:
         return (pressure - self._atm) / PA_PER_BAR
 
 
-__all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES", "SUSPECTED_RUNAWAY"]
+__all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES", "SUSPECTED_RUNAWAY",
+           "DEVICE_TORQUE_NM"]
