@@ -43,9 +43,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from hurex_mj.core.fields import Choice, Field, Flag, check_declared, declare
-from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR, PERCENT_PER_M
+from hurex_mj.core.units import EQ14_OFFSET_RAD, PERCENT_PER_M
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.sim.pressure_model import PressurePredictor
 
 SAFE_STATES = ("hold", "vent", "descent", "brace")
 #: Per-tick factor of the leaky sums of the encoder checks: a 50-tick (0.5 s) time constant.
@@ -151,11 +152,7 @@ class Supervisor:
         # pressure sensors' noise (1 sigma, bar) widens it by 6 sigma of that difference
         self._pressure_tolerance = s.pressure_tolerance + 6.0 * math.sqrt(2.0) * pressure_noise
         self.sample_time = float(sample_time)
-        self._air = air = nominal.pneumatics()
-        self._flow = (air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked)
-        self._supply, self._atm = air.supply_pa, air.atmosphere_pa
-        self._gamma, self._rt = air.gamma, air.gas_constant * air.temperature
-        self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
+        self._predict = PressurePredictor(nominal, sample_time, valve_areas, leak_areas).predict
         self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
         self._radius = nominal.pulley_radius
         self._limits = (s.knee_min, s.knee_max, s.velocity_limit, s.torque_limit, s.pressure_ceiling)
@@ -396,28 +393,6 @@ class Supervisor:
         self._sent = duties
         self._prediction = (self._predict(0, p0, knee, velocity, duties[0]),
                             self._predict(1, p1, knee, velocity, duties[1]))
-
-    def _predict(self, k: int, p_bar: float, knee: float, velocity: float, duty: float, substeps: int = 5) -> float:
-        """PMA k's pressure one tick ahead, bar gauge: eqs 7-9 and 14 with the knee moving at
-        the measured speed, explicit Euler in `substeps` steps (the nominal supply and valves)."""
-        air = self._air
-        u = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
-        inlet = u * self._areas[k] if u > 0.0 else 0.0
-        exhaust = self._leaks[k] + (-u * self._areas[k] if u < 0.0 else 0.0)
-        initial, radius = self._eq14
-        sign = 1.0 if k == 0 else -1.0
-        dt = self.sample_time / substeps
-        pressure = p_bar * PA_PER_BAR + self._atm
-        cf, cr, g, ch, un = air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked
-        for j in range(substeps):
-            angle = knee + velocity * dt * j
-            contraction = initial + radius * (sign * angle + EQ14_OFFSET_RAD)
-            inflow = kernel.mass_flow(inlet, air.supply_pa, pressure, cf, cr, g, ch, un) if inlet > 0.0 else 0.0
-            outflow = kernel.mass_flow(exhaust, pressure, air.atmosphere_pa, cf, cr, g, ch, un) if exhaust > 0.0 else 0.0
-            volume_rate = kernel.volume_slope_m2(contraction) * radius * sign * velocity
-            pressure += dt * kernel.pressure_rate(pressure, kernel.volume_m3(contraction), volume_rate, inflow - outflow,
-                                                  g, air.gas_constant, air.temperature)
-        return (pressure - self._atm) / PA_PER_BAR
 
 
 __all__ = ["SafetySettings", "Supervisor", "Event", "SAFE_STATES", "SAFE_STATE_BY_CAUSE", "CAUSES", "SUSPECTED_RUNAWAY",
