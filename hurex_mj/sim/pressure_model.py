@@ -30,7 +30,7 @@ class PressurePredictor:
         self._flow = (air.discharge, air.critical_ratio, air.gamma, air.choked, air.unchoked)
         self._supply, self._atm = air.supply_pa, air.atmosphere_pa
         self._gamma, self._rt = air.gamma, air.gas_constant * air.temperature
-        self._areas, self._leaks = tuple(valve_areas), tuple(leak_areas)
+        self.valve_areas, self.leak_areas = tuple(valve_areas), tuple(leak_areas)
         self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
 
     def predict(self, k: int, p_bar: float, knee: float, velocity: float, duty: float) -> float:
@@ -44,9 +44,9 @@ class PressurePredictor:
         the way to where it flows towards (the supply when filling, the atmosphere when
         exhausting) within the tick (:data:`STIFF_STEP`), never past that pressure."""
         u = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
-        area = self._areas[k]
+        area = self.valve_areas[k]
         inlet = u * area if u > 0.0 else 0.0
-        exhaust = self._leaks[k] + (-u * area if u < 0.0 else 0.0)
+        exhaust = self.leak_areas[k] + (-u * area if u < 0.0 else 0.0)
         initial, radius = self._eq14
         sign = 1.0 if k == 0 else -1.0
         start = initial + radius * (EQ14_OFFSET_RAD + sign * knee)

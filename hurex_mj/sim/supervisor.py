@@ -152,7 +152,9 @@ class Supervisor:
         # pressure sensors' noise (1 sigma, bar) widens it by 6 sigma of that difference
         self._pressure_tolerance = s.pressure_tolerance + 6.0 * math.sqrt(2.0) * pressure_noise
         self.sample_time = float(sample_time)
-        self._predict = PressurePredictor(nominal, sample_time, valve_areas, leak_areas).predict
+        #: the pneumatic model of the pressure checks: the nominal device, the controllers' model
+        self.model = PressurePredictor(nominal, sample_time, valve_areas, leak_areas)
+        self._predict = self.model.predict
         self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
         self._radius = nominal.pulley_radius
         self._limits = (s.knee_min, s.knee_max, s.velocity_limit, s.torque_limit, s.pressure_ceiling)
@@ -309,6 +311,8 @@ class Supervisor:
                         self._runaway = k
                     self._trip(t, cause, (("pma", float(k)), ("pressure_bar", pressure), ("predicted_bar", predicted),
                                           ("window_residual_bar", total)))
+                    residuals[:], changes[:] = [0.0] * len(residuals), [0.0] * len(changes)  # new cause, new evidence
+                    sums[k] = sums[2 + k] = 0.0
             suspect = self._suspect
             if suspect is not None and k == self._runaway and self._tick != suspect[3]:
                 if suspect[0] is None:  # from the reading of the trip's tick on
