@@ -4,6 +4,7 @@
 controller, the supervisor's safe state left to its per-cause choice (``"auto"``) or
 forced to one of :data:`~hurex_mj.sim.supervisor.SAFE_STATES`, and returns
 :func:`~hurex_mj.experiments.fault_checks.fault_figures` for each run.
+:func:`study` does it for every safe state (``docs/faults.md``'s table, :func:`study_markdown`).
 :func:`false_alarm` runs fault-free scenarios with a trip forced at a time
 (:meth:`hurex_mj.sim.supervisor.Supervisor.force`), to show what a false alarm does to a
 healthy knee. :func:`table` formats either as the fixed-width rows of ``docs/faults.md``.
@@ -22,6 +23,7 @@ from hurex_mj.experiments.sets import set_scenarios
 from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
 from hurex_mj.sim.scenario import Scenario, load_scenario
+from hurex_mj.sim.supervisor import SAFE_STATES
 
 
 def _runs(scenarios: Sequence[Scenario], controller: str, threads: int, forced: tuple | None = None) -> list:
@@ -78,6 +80,31 @@ def false_alarm(names: Sequence[str], at_s: float, cause: str, pma: int = 0, con
     return rows
 
 
+def study(names: Sequence[str] | None = None, controller: str = "ff_pid", threads: int = 1) -> dict[str, list]:
+    """The fault set with each safe state forced and with the per-cause choice ("auto")."""
+    return {state: fault_set(names, controller, state, threads) for state in SAFE_STATES + ("auto",)}
+
+
+def _cell(r: dict[str, Any]) -> str:
+    if "error" in r:
+        return "error"
+    out = "" if r["within_limits"] else " OUT"
+    return (f"{r['knee_min_deg']:.0f}..{r['knee_max_deg']:.0f} deg, {r['peak_velocity_after_deg_s']:.0f} deg/s, "
+            f"{r['peak_pressure_bar']:.1f} bar{out}")
+
+
+def study_markdown(results: dict[str, list]) -> str:
+    """The study as the markdown table of ``docs/faults.md``: one row per scenario, one
+    column per safe state (knee range, peak knee speed after the fault, peak pressure;
+    OUT = beyond the soft limits plus the margin)."""
+    states = list(results)
+    lines = ["| scenario | " + " | ".join("auto (chosen)" if s == "auto" else s for s in states) + " |",
+             "|---|" + "---|" * len(states)]
+    for k, first in enumerate(results[states[0]]):
+        lines.append(f"| {first['scenario']} | " + " | ".join(_cell(results[s][k]) for s in states) + " |")
+    return "\n".join(lines)
+
+
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as fixed-width lines: detection, first cause and reaction, escalations,
     peak pressure, knee range, peak speed after the fault, within the limits."""
@@ -94,4 +121,4 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["fault_set", "false_alarm", "table"]
+__all__ = ["fault_set", "false_alarm", "study", "study_markdown", "table"]

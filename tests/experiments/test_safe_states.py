@@ -1,0 +1,31 @@
+"""The safe-state study's helpers (hurex_mj.experiments.safe_states) on a few short runs."""
+
+from __future__ import annotations
+
+from hurex_mj.experiments.safe_states import false_alarm, fault_set, study_markdown, table
+
+
+def test_fault_set_rows_give_the_reaction_and_the_escalation():
+    rows = fault_set(["sine_valve_stuck_open_inlet", "sine_valve_stuck_closed_exhaust"])
+    inlet, exhaust = rows
+    assert [e["cause"] for e in inlet["events"]][:2] == ["pressure_rise", "pressure_runaway"]
+    assert exhaust["reaction"].startswith("safe state hold") and exhaust["within_limits"]
+    assert "-> pressure_runaway" in table(rows).splitlines()[0] and "->" not in table(rows).splitlines()[1]
+    forced = fault_set(["sine_valve_stuck_closed_exhaust"], safe_state="brace")[0]
+    assert forced["reaction"].startswith("safe state brace") and forced["knee_min_deg"] < exhaust["knee_min_deg"] - 30
+
+
+def test_false_alarm_figures_start_at_the_forced_trip():
+    row = false_alarm(["nominal_sine"], 12.0, "pressure_rise", pma=0)[0]
+    assert [e["cause"] for e in row["events"]] == ["pressure_rise"] and 0.0 <= row["detection_ms"] <= 10.0 + 1e-6  # next tick
+    assert row["knee_min_deg"] <= row["knee_at_trip_deg"] <= row["knee_max_deg"]
+    assert row["knee_max_deg"] - row["knee_min_deg"] < 1.0
+
+
+def test_study_markdown_has_one_row_per_scenario_and_one_column_per_state():
+    row = {"scenario": "x", "knee_min_deg": -1.0, "knee_max_deg": 2.0, "peak_velocity_after_deg_s": 3.0,
+           "peak_pressure_bar": 1.5, "within_limits": False}
+    text = study_markdown({"hold": [row], "auto": [dict(row, within_limits=True)]})
+    lines = text.splitlines()
+    assert lines[0] == "| scenario | hold | auto (chosen) |" and len(lines) == 3
+    assert lines[2] == "| x | -1..2 deg, 3 deg/s, 1.5 bar OUT | -1..2 deg, 3 deg/s, 1.5 bar |"
