@@ -53,7 +53,7 @@ def fault_set(names: Sequence[str] | None = None, controller: str = "ff_pid", sa
         if isinstance(log, Exception):
             rows.append({"scenario": scenario.name, "error": str(log)})
         else:
-            rows.append({"scenario": scenario.name, **fault_figures(log, scenario)})
+            rows.append({"scenario": scenario.name, **fault_figures(log, scenario), "events": list(log.events)})
     return rows
 
 
@@ -68,14 +68,14 @@ def false_alarm(names: Sequence[str], at_s: float, cause: str, pma: int = 0, con
         if isinstance(log, Exception):
             rows.append({"scenario": scenario.name, "error": str(log)})
             continue
-        figures = fault_figures(log, scenario)
+        figures = {**fault_figures(log, scenario), "events": list(log.events)}
         after = log.time >= at_s - 1e-9
         knee = np.degrees(log.knee[after])
         figures.update(fault_start_s=at_s, fault=f"forced {cause}", knee_min_deg=float(knee.min()),
                        knee_max_deg=float(knee.max()), knee_at_trip_deg=float(knee[0]),
                        peak_velocity_after_deg_s=float(np.max(np.abs(np.degrees(log.knee_velocity[after])))),
                        peak_pressure_bar=float(np.max(log.pressures_bar[after])),
-                       detection_ms=(figures["events"][0]["time_s"] - at_s) * 1e3 if figures["events"] else math.nan)
+                       detection_ms=(log.events[0]["time_s"] - at_s) * 1e3 if log.events else math.nan)
         rows.append({"scenario": scenario.name, **figures})
     return rows
 

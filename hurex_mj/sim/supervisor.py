@@ -5,7 +5,7 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 
 | check | cause | trips when (defaults in :class:`SafetySettings`) |
 |---|---|---|
-| pressure ceiling | `pressure_ceiling` | a measured PMA pressure above `pressure_ceiling_bar` (<= the 6 bar rating) |
+| pressure ceiling | `pressure_ceiling` | a measured PMA pressure above `pressure_ceiling_bar` (<= the 6 bar rating); within `ceiling_headroom_bar` below it no inlet opens, and within half of it the exhaust opens fully (clamp, no event) |
 | both PMAs exhausted | (clamp, no event) | both duties exhaust while both pressures are below `exhaust_floor_bar`: the lower one is closed |
 | soft knee limits | `knee_soft_limit` | the measured knee outside [`knee_min`, `knee_max`] |
 | velocity / cable torque | `knee_velocity_limit`, `cable_torque_limit` | abs(velocity) or abs(F0 - F1) r above the limit |
@@ -32,7 +32,7 @@ Which one per cause: :data:`SAFE_STATE_BY_CAUSE` (chosen from the simulation stu
 or the ceiling is first only a suspicion (a false alarm, or a valve that fails to vent,
 looks the same for a tick): it gets `hold`, the gentlest state, and escalates to `brace`
 (event `pressure_runaway`) only when the held PMA keeps filling. While latched, a
-measured pressure above the ceiling still opens that PMA's exhaust. Every event is logged
+measured pressure near the ceiling (`ceiling_headroom_bar`) still opens that PMA's exhaust. Every event is logged
 once per cause with time, cause, the values that tripped it and the reaction.
 """
 
@@ -83,6 +83,10 @@ class SafetySettings:
     enabled: bool = declare(True, Flag(), "false: no supervisor (a bare controller, for study)")
     pressure_ceiling: float = declare(6.0, Field("bar gauge", 0.0, 6.0, "Festo DMSP-40 rating 6 bar", low_open=True),
                                       "highest PMA pressure allowed")
+    ceiling_headroom: float = declare(
+        0.05, Field("bar", 0.0, 1.0, "chosen: the knee's motion compresses a closed PMA after the tick's reading; "
+                    "a brace filling to the supply passed a 6 bar ceiling by under 1 mbar without it"),
+        "no inlet opens this close below the ceiling, and the exhaust opens fully within half of it")
     exhaust_floor: float = declare(0.1, Field("bar gauge", 0.0, 6.0, "chosen"),
                                    "below this in both PMAs, exhausting both at once is refused")
     knee_min: float = declare(-1.0472, Field("rad", -math.pi, math.pi, "chosen: -60 deg"), "soft knee limit (extension)")
@@ -374,11 +378,17 @@ class Supervisor:
         """The ceiling and the both-exhausted guard, on any duties (controller's or safe state's)."""
         u0, u1 = duties
         ceiling, floor = self.settings.pressure_ceiling, self.settings.exhaust_floor
+        headroom = self.settings.ceiling_headroom
+        full, vent_above = ceiling - headroom, ceiling - 0.5 * headroom
         clamped = False
-        if p0 >= ceiling and u0 > -1.0:
+        if p0 >= vent_above and u0 > -1.0:
             u0, clamped = -1.0, True
-        if p1 >= ceiling and u1 > -1.0:
+        elif p0 >= full and u0 > 0.0:
+            u0, clamped = 0.0, True
+        if p1 >= vent_above and u1 > -1.0:
             u1, clamped = -1.0, True
+        elif p1 >= full and u1 > 0.0:
+            u1, clamped = 0.0, True
         if self.state != "vent" and self.state != "descent" and u0 < 0.0 and u1 < 0.0 and p0 < floor and p1 < floor:
             if p0 <= p1:
                 u0 = 0.0

@@ -30,13 +30,7 @@ from hurex_mj.sim.supervisor import SafetySettings
 DT = 0.01
 CONTROLLERS = ("pid", "ff_pid")
 
-#: Runs whose true PMA pressure passes the 6 bar ceiling today, and why: the brace safe
-#: state fills the antagonist fully from the 6 bar supply, and the knee's motion compresses
-#: it past the supply (by under 1 mbar) before the ceiling guard, which reads the sensor once
-#: a tick, exhausts it. The report says NOT MET for these; the supervisor must keep brace
-#: below the ceiling to fix it. Strict both ways: a run leaving or joining this set fails.
-KNOWN_ABOVE_CEILING = frozenset({"sine_valve_stuck_open_inlet", "gait_valve_stuck_open_inlet",
-                                 "sine_valve_stuck_closed_exhaust", "gait_valve_stuck_closed_exhaust"})
+
 
 
 def make_log(n: int, *, events=(), duties=None, pressures=None, knee=None, supervised=True) -> RunLog:
@@ -241,10 +235,7 @@ def test_fault_set_peak_pressure_never_above_the_ceiling(fault_set):
         assert record["fault"]["peak_pressure_bar"] == peak
         if peak > scenario.safety.pressure_ceiling:
             above[(name, controller)] = peak
-    assert {name for name, _ in above} == KNOWN_ABOVE_CEILING, (
-        f"runs above the ceiling {above}; KNOWN_ABOVE_CEILING (a defect of the brace safe state) lists "
-        f"{sorted(KNOWN_ABOVE_CEILING)}: a run fixed leaves it, a new one is a regression")
-    assert max(above.values(), default=0.0) < 6.001
+    assert not above, f"runs above the ceiling: {above}"
 
 
 @pytest.mark.slow
