@@ -26,6 +26,7 @@ import dataclasses
 import math
 import numbers
 import re
+from collections.abc import Mapping, Set as AbstractSet
 from dataclasses import dataclass
 from typing import Any, Iterable, Union
 
@@ -169,6 +170,14 @@ class Flag:
         return "true or false"
 
 
+def _is_list_of(value: Any, count: int) -> bool:
+    """Whether `value` is an indexable list of `count` items (a list, tuple or array; not a
+    string, a mapping or a set, whose length would let a wrong shape through)."""
+    if isinstance(value, (str, bytes, Mapping, AbstractSet)) or not hasattr(value, "__len__"):
+        return False
+    return len(value) == count and hasattr(value, "__getitem__")
+
+
 @dataclass(frozen=True)
 class Pair:
     """Two numbers [flexor, extensor], each checked by `item`."""
@@ -184,7 +193,7 @@ class Pair:
         return self.item.source
 
     def check(self, name: str, value: Any) -> tuple[float, float]:
-        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        if not _is_list_of(value, 2):
             raise FieldError(name, value, self.describe(), f"{name} = {value!r} must be two numbers "
                                                            f"[flexor, extensor], each in {self.item.range_text()}")
         return (self.item.check(f"{name}[0]", value[0]), self.item.check(f"{name}[1]", value[1]))
@@ -209,7 +218,7 @@ class Vector:
         return self.item.source
 
     def check(self, name: str, value: Any) -> tuple[float, ...]:
-        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != len(self.names):
+        if not _is_list_of(value, len(self.names)):
             raise FieldError(name, value, self.describe(), f"{name} = {value!r} must be {len(self.names)} numbers "
                                                            f"[{', '.join(self.names)}], each in "
                                                            f"{self.item.range_text()}")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hurex_mj.core.fields import Choice, Field, FieldError, Flag, Names, Pair, Text, check, range_text
+from hurex_mj.core.fields import Choice, Field, FieldError, Flag, Names, Pair, Text, Vector, check, range_text
 
 
 @pytest.mark.parametrize("spec, good, bad", [
@@ -64,3 +64,12 @@ def test_the_other_specs():
     assert name.check("name", "abc") == "abc"
     with pytest.raises(FieldError, match="lower-case letters"):
         name.check("name", "../abc")
+
+
+@pytest.mark.parametrize("value", [{"": 0, "0": 0}, {1.0, 2.0}, "ab", b"ab", 3.0, [1.0], (1.0, 2.0, 3.0)])
+def test_pair_and_vector_reject_anything_but_a_list_of_the_right_length(value):
+    """A mapping or a set of the right length once raised KeyError/TypeError (found by hypothesis)."""
+    with pytest.raises(FieldError, match="must be"):
+        Pair(Field("-", 0.0, 2.0)).check("area_scale", value)
+    with pytest.raises(FieldError, match="must be"):
+        Vector(("a", "b"), Field("-", 0.0, 2.0)).check("v", value)
