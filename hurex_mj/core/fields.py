@@ -26,7 +26,8 @@ import dataclasses
 import math
 import numbers
 import re
-from collections.abc import Mapping, Set as AbstractSet
+from collections.abc import Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from typing import Any, Iterable, Union
 
