@@ -6,7 +6,10 @@ reference as the task. The agent acts at the control rate (10 ms by default, zer
 hold) through the twin's public ``step``, so the physical-state checks stay on.
 
 Action: ``BoundedArray`` shape (2,), float64, in [-1, 1]: the signed valve duties of the
-flexor (0) and extensor (1) PMA (u > 0 fills from the supply, u < 0 exhausts).
+flexor (0) and extensor (1) PMA (u > 0 fills from the supply, u < 0 exhausts). Finite
+values outside [-1, 1] are clipped, as the twin clips them; a non-finite value, another
+shape or a non-real dtype raises :class:`~hurex_mj.core.fields.InputError` naming the
+action spec (before anything is stepped).
 
 Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never ground truth):
 
@@ -18,12 +21,29 @@ Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never gr
 | `cable_forces` | (2,) | N |
 | `pressures_bar` | (2,) | bar gauge |
 | `reference` | (4,) | desired knee angle rad, velocity rad/s, acceleration rad/s^2, prescribed hip angle rad |
+| `safety_tripped` | (1,) | 1 once the safety supervisor has latched a safe state, else 0 |
+| `safety_cause` | (1,) | index in :data:`hurex_mj.sim.env_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none |
+
+The readings include the scenario's sensor faults; its plant and valve faults act on the
+twin; its controller faults do not apply (the agent is the controller). The order of a
+tick is :mod:`hurex_mj.sim.env_safety`'s, that of a run of the scenario.
 
 Reward per step: ``1 / (1 + (e / 1 deg)^2)`` with e the TRUE knee tracking error after
 the step (1 on the reference, 0.5 at 1 deg off). Discount 1. The episode lasts the
 scenario's run duration and starts, like every run of the scenario, at rest at the
 reference's initial angle with the pressures that hold it at the scenario's initial mean
 cable tension (:func:`hurex_mj.sim.build.initial_mean_force`).
+
+Safety supervisor: on by default, configured by the scenario's ``[safety]`` table
+(``safety=False`` or ``[safety] enabled = false`` runs the bare agent). It stands between
+the action and the valves. The step whose action it refuses (it latches a safe state)
+is the last of the episode: ``dm_env.termination`` (discount 0), with that step's reward
+and ``safety_tripped`` = 1 in its observation; ``events`` lists what was logged. A
+termination rather than a truncation: once latched the supervisor owns the valves until
+an operator resets it, so nothing the agent does changes what follows, and the value of
+that state to the agent is zero, not a bootstrap from a future it controls (a truncation,
+discount 1, would teach that tripping costs nothing). Since every reward is >= 0, ending
+early forfeits the rest of the episode's reward: tripping is penalised by itself.
 """
 
 from __future__ import annotations
@@ -39,6 +59,7 @@ from dm_env import specs
 from hurex_mj.core.fields import InputError
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
+from hurex_mj.sim.env_safety import SafetyLayer
 from hurex_mj.sim.runner import reset_on_reference
 
 #: Tracking error at which the reward halves, rad (1 degree).
@@ -49,7 +70,7 @@ class KneeEnv(dm_env.Environment):
     """The twin as a ``dm_env.Environment`` tracking a scenario's reference (see module doc)."""
 
     def __init__(self, scenario: scenarios.Scenario, *, control_timestep: float = 0.01,
-                 duration: float | None = None) -> None:
+                 duration: float | None = None, safety: bool = True) -> None:
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin
@@ -62,43 +83,58 @@ class KneeEnv(dm_env.Environment):
             raise InputError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
                              f"timesteps of {dt:g} s")
         self.control_timestep = control_timestep
+        if not isinstance(safety, bool):
+            raise InputError(f"safety = {safety!r} must be True (the scenario's [safety] supervisor) or False (none)")
+        self.safety = SafetyLayer(setup, control_timestep, enabled=safety)
+        #: The last sensor reading (sensor faults applied): what the observation shows.
+        self.measurement = None
         self._n_steps = int(round(self.duration / control_timestep))
         self._step_index = 0
         self._needs_reset = True
 
     def reset(self) -> dm_env.TimeStep:
         measurement = reset_on_reference(self.twin, self.reference, self._initial_mean_force)
+        self.measurement = self.safety.reset(measurement)
         self._step_index = 0
         self._needs_reset = False
-        return dm_env.restart(self._observation(measurement))
+        return dm_env.restart(self._observation(self.measurement))
 
     def step(self, action) -> dm_env.TimeStep:
         if self._needs_reset:
             return self.reset()
         duties = _duties(action)
-        self.twin.step(tuple(duties), self.control_timestep)
+        duties = self.safety.duties(self.twin.time, self.measurement, (float(duties[0]), float(duties[1])))
+        self.twin.step(duties, self.control_timestep)
         self._step_index += 1
-        measurement = self.twin.measure()
+        measurement = self.measurement = self.safety.sense(self.twin.measure())
         error = self.twin.knee - self.reference.sample(self.twin.time).angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
-        if self._step_index >= self._n_steps:
+        if self._step_index >= self._n_steps or self.safety.tripped:
             self._needs_reset = True
             return dm_env.termination(reward, self._observation(measurement))
         return dm_env.transition(reward, self._observation(measurement))
 
     def _observation(self, measurement) -> OrderedDict:
         ref = self.reference.sample(measurement.time)
+        tripped, cause = self.safety.observation()
         return OrderedDict(
             knee=np.array([measurement.knee]), knee_velocity=np.array([measurement.knee_velocity]),
             hip=np.array([measurement.hip]), cable_forces=np.asarray(measurement.cable_forces, float).copy(),
             pressures_bar=np.asarray(measurement.pressures_bar, float).copy(),
-            reference=np.array([ref.angle, ref.velocity, ref.acceleration, ref.hip_angle]))
+            reference=np.array([ref.angle, ref.velocity, ref.acceleration, ref.hip_angle]),
+            safety_tripped=np.array([tripped]), safety_cause=np.array([cause]))
+
+    @property
+    def events(self) -> list[dict]:
+        """The supervisor's events of this episode (time_s, cause, values, reaction)."""
+        return self.safety.events
 
     def action_spec(self) -> specs.BoundedArray:
         return specs.BoundedArray((2,), np.float64, minimum=-1.0, maximum=1.0, name="valve_duties")
 
     def observation_spec(self) -> OrderedDict:
-        shapes = {"knee": 1, "knee_velocity": 1, "hip": 1, "cable_forces": 2, "pressures_bar": 2, "reference": 4}
+        shapes = {"knee": 1, "knee_velocity": 1, "hip": 1, "cable_forces": 2, "pressures_bar": 2, "reference": 4,
+                  "safety_tripped": 1, "safety_cause": 1}
         return OrderedDict((k, specs.Array((n,), np.float64, name=k)) for k, n in shapes.items())
 
     def reward_spec(self) -> specs.BoundedArray:
@@ -108,9 +144,11 @@ class KneeEnv(dm_env.Environment):
 def _duties(action) -> np.ndarray:
     """The action as two real duties; InputError naming the action spec otherwise."""
     values = np.asarray(action)
-    if values.shape != (2,) or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer)):
-        raise InputError(f"action = {action!r} must be two real valve duties, shape (2,) in [-1, 1] "
-                         "(action_spec(): BoundedArray (2,) float64)")
+    if (values.shape != (2,) or values.dtype == np.bool_
+            or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer))
+            or not np.all(np.isfinite(values))):
+        raise InputError(f"action = {action!r} must be two finite valve duties, shape (2,) in [-1, 1] "
+                         "(action_spec(): BoundedArray (2,) float64; finite values outside are clipped)")
     return values.astype(float)
 
 

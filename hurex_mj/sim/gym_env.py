@@ -24,7 +24,7 @@ naming the action space.
 
 ## Observation space
 
-``Box((11,), float64)``, the sensor readings (noise, quantisation, delay of the
+``Box((13,), float64)``, the sensor readings (noise, quantisation, delay of the
 scenario's ``[sensors]``; never ground truth) and the reference sample at that time:
 
 | index | observation | unit | bounds |
@@ -38,10 +38,16 @@ scenario's ``[sensors]``; never ground truth) and the reference sample at that t
 | 8 | desired knee velocity | rad/s | -inf, inf |
 | 9 | desired knee acceleration | rad/s^2 | -inf, inf |
 | 10 | prescribed hip angle | rad | -inf, inf |
+| 11 | `safety_tripped`: 1 once the safety supervisor has latched a safe state | - | 0, 1 |
+| 12 | `safety_cause`: index in :data:`hurex_mj.sim.env_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none | - | -1, len(SAFETY_CAUSES) - 1 |
 
 The finite bounds are the twin's physical-state checks (a cable cannot push; an absolute
 pressure in (0, supply + margin]), widened by one quantisation step of the channel;
-Gaussian noise is unbounded. The angles have no bound of their own in the checks.
+Gaussian noise is unbounded. The angles have no bound of their own in the checks. The
+readings include the scenario's sensor faults; its plant and valve faults act on the twin;
+its controller faults do not apply (the agent is the controller). A failed sensor can read
+NaN (an encoder dropout): that observation is outside the space, and the supervisor, which
+reads what the agent read, latches at the next step.
 
 ## Reward, episode end
 
@@ -60,6 +66,17 @@ does not raise: it returns ``terminated=True``, reward 0, the observation of the
 valid state (the one the failed action was taken in) and info ``physically_impossible``
 True with ``error`` (the exception's message) and ``time`` (s). A further ``step`` before
 ``reset`` raises RuntimeError, as after any episode end.
+
+**Safety supervisor.** On by default, configured by the scenario's ``[safety]`` table
+(``safety=False``, or ``[safety] enabled = false``, for a bare agent); it stands between
+the action and the valves (:mod:`hurex_mj.sim.env_safety`). The step at which it latches
+a safe state returns ``terminated=True`` with that step's reward, ``safety_tripped`` = 1
+in the observation, and info ``safety_tripped`` True, ``safety_cause`` (the cause's name)
+and ``safety_events`` (every event logged: time_s, cause, values, reaction). Terminated,
+not truncated: once latched the supervisor owns the valves until an operator reset, so the
+state has no future the agent controls (its value is 0, nothing to bootstrap from), and
+the lost future reward (every reward is >= 0) is what tripping costs. Every other step's
+info has ``safety_tripped`` False and ``safety_cause`` "".
 
 ## Seeding
 
@@ -91,14 +108,15 @@ from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 from hurex_mj.sim.env import REWARD_SCALE_RAD
+from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyLayer
 from hurex_mj.sim.runner import reset_on_reference
 
 #: The id :func:`register_envs` registers.
 ENV_ID = "hurex_mj/Knee-v0"
-#: Names of the 11 observation entries, in order (units in the module doc).
+#: Names of the 13 observation entries, in order (units in the module doc).
 OBSERVATION_NAMES = ("knee", "knee_velocity", "hip", "cable_force_flexor", "cable_force_extensor",
                      "pressure_flexor_bar", "pressure_extensor_bar", "reference_angle", "reference_velocity",
-                     "reference_acceleration", "reference_hip")
+                     "reference_acceleration", "reference_hip", "safety_tripped", "safety_cause")
 #: Seeds the twin accepts from np_random when reset() gets none (numpy Generator seeds).
 _SEED_RANGE = 2 ** 63
 #: Slack on the pressure bounds for the rounding of (Pa abs - atmosphere) / PA_PER_BAR, bar.
@@ -111,8 +129,10 @@ class KneeGymEnv(gymnasium.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: str | Path | scenarios.Scenario = "nominal_sine", *, control_timestep: float = 0.01,
-                 duration: float | None = None) -> None:
+                 duration: float | None = None, safety: bool = True) -> None:
         scenario = as_scenario(scenario)
+        if not isinstance(safety, bool):
+            raise InputError(f"safety = {safety!r} must be True (the scenario's [safety] supervisor) or False (none)")
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin
@@ -121,6 +141,9 @@ class KneeGymEnv(gymnasium.Env):
         self.initial_mean_force = setup.initial_mean_force
         self.twin.params.steps_in(control_timestep, "control_timestep")  # the twin holds each action whole ticks
         self.control_timestep = float(control_timestep)
+        self.safety = SafetyLayer(setup, self.control_timestep, enabled=safety)
+        #: The last sensor reading (sensor faults applied): what the observation shows.
+        self.measurement = None
         self.n_steps = int(round(self.duration / self.control_timestep))
         if self.n_steps < 1:
             raise InputError(f"duration = {self.duration!r} s is shorter than one control_timestep "
@@ -140,14 +163,16 @@ class KneeGymEnv(gymnasium.Env):
             raise InputError(f"options = {options!r}: KneeGymEnv.reset takes no options")
         twin_seed = seed if seed is not None else int(self.np_random.integers(_SEED_RANGE))
         measurement = reset_on_reference(self.twin, self.reference, self.initial_mean_force, seed=twin_seed)
+        self.measurement = self.safety.reset(measurement)
         self._step_index = 0
         self._running = True
-        self._last_observation = self._observation(measurement)
+        self._last_observation = self._observation(self.measurement)
         return self._last_observation.copy(), {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         duties = self.check_action(action)
         self.require_running()
+        duties = self.supervised(duties)
         try:
             self.twin.step(duties, self.control_timestep)
         except PhysicallyImpossibleState as exc:
@@ -165,6 +190,10 @@ class KneeGymEnv(gymnasium.Env):
                              "two finite valve duties, shape (2,), in [-1, 1] (finite values outside are clipped)")
         return float(values[0]), float(values[1])
 
+    def supervised(self, duties: tuple[float, float]) -> tuple[float, float]:
+        """The duties the valves get for the agent's `duties` (supervisor, valve and plant faults)."""
+        return self.safety.duties(self.twin.time, self.measurement, duties)
+
     def require_running(self) -> None:
         """RuntimeError unless an episode is under way (reset() called, no end since)."""
         if not self._running:
@@ -175,14 +204,23 @@ class KneeGymEnv(gymnasium.Env):
         self._step_index += 1
         twin = self.twin
         ref = self.reference.sample(twin.time)  # a measurement is stamped with the time it is taken
-        observation = self._observation(twin.measure(), ref)
+        self.measurement = self.safety.sense(twin.measure())
+        observation = self._observation(self.measurement, ref)
         error = twin.knee - ref.angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
-        truncated = self._step_index >= self.n_steps
-        self._running = not truncated
+        terminated = self.safety.tripped
+        truncated = not terminated and self._step_index >= self.n_steps
+        self._running = not (terminated or truncated)
         self._last_observation = observation
-        return observation.copy(), reward, False, truncated, {"tracking_error_rad": error,
-                                                              "physically_impossible": False}
+        info = {"tracking_error_rad": error, "physically_impossible": False, **self._safety_info()}
+        return observation.copy(), reward, terminated, truncated, info
+
+    def _safety_info(self) -> dict[str, Any]:
+        """The info entries of the supervisor (module doc)."""
+        if not self.safety.tripped:
+            return {"safety_tripped": False, "safety_cause": ""}
+        return {"safety_tripped": True, "safety_cause": SAFETY_CAUSES[self.safety.cause_index],
+                "safety_events": tuple(self.safety.events)}
 
     def impossible_outcome(self, exc: PhysicallyImpossibleState) -> tuple[np.ndarray, float, bool, bool, dict]:
         """The step's result when the twin left the physically possible states (module doc)."""
@@ -193,13 +231,14 @@ class KneeGymEnv(gymnasium.Env):
                                                                             else self.twin.time)}
 
     def _observation(self, measurement, ref=None) -> np.ndarray:
-        """The 11 observations: `measurement` and the reference sample at its time (`ref`, if taken)."""
+        """The 13 observations: `measurement`, the reference sample at its time (`ref`, if taken), the supervisor's state."""
         if ref is None:
             ref = self.reference.sample(measurement.time)
         forces, pressures = measurement.cable_forces, measurement.pressures_bar
+        tripped, cause = self.safety.observation()
         return np.array((measurement.knee, measurement.knee_velocity, measurement.hip, forces[0], forces[1],
-                         pressures[0], pressures[1], ref.angle, ref.velocity, ref.acceleration, ref.hip_angle),
-                        dtype=np.float64)
+                         pressures[0], pressures[1], ref.angle, ref.velocity, ref.acceleration, ref.hip_angle,
+                         tripped, cause), dtype=np.float64)
 
 
 def as_scenario(scenario: str | Path | scenarios.Scenario) -> scenarios.Scenario:
@@ -212,7 +251,7 @@ def as_scenario(scenario: str | Path | scenarios.Scenario) -> scenarios.Scenario
 
 
 def observation_bounds(twin) -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) of the 11 observations of `twin` (the module doc's table)."""
+    """(low, high) of the 13 observations of `twin` (the module doc's table)."""
     p, spec = twin.params, twin.sensor_spec
     low, high = np.full(len(OBSERVATION_NAMES), -math.inf), np.full(len(OBSERVATION_NAMES), math.inf)
     if spec.cable_forces.noise_std == 0.0:
@@ -221,6 +260,8 @@ def observation_bounds(twin) -> tuple[np.ndarray, np.ndarray]:
         step = spec.pressures_bar.resolution + _ROUNDING_BAR
         low[5:7] = -p.atmosphere_pa / PA_PER_BAR - step  # vacuum, gauge
         high[5:7] = p.supply_pressure_bar + p.overpressure_margin_bar + step
+    low[11:13] = (0.0, -1.0)
+    high[11:13] = (1.0, len(SAFETY_CAUSES) - 1.0)
     return low, high
 
 

@@ -14,14 +14,17 @@ actions gives alone.
 |---|---|
 | ``single_action_space`` | ``Box(-1, 1, (2,), float64)``: flexor, extensor valve duty |
 | ``action_space`` | ``Box(-1, 1, (N, 2), float64)`` |
-| ``single_observation_space`` | ``Box((11,), float64)``, the KneeGymEnv layout; bounds the widest over the sub-envs |
-| ``observation_space`` | ``Box((N, 11), float64)`` |
+| ``single_observation_space`` | ``Box((13,), float64)``, the KneeGymEnv layout; bounds the widest over the sub-envs |
+| ``observation_space`` | ``Box((N, 13), float64)`` |
 
-``step`` returns observations (N, 11), rewards (N,) float64, terminated and truncated
+``step`` returns observations (N, 13), rewards (N,) float64, terminated and truncated
 (N,) bool, and an info dict of arrays with a ``_key`` mask each (Gymnasium's vector info
 layout): ``tracking_error_rad``, ``physically_impossible`` (True for a sub-env whose step
 left the physically possible states: it terminates alone, the others go on), ``error``
-and ``time`` (set only where physically_impossible).
+and ``time`` (set only where physically_impossible), ``safety_tripped`` and
+``safety_cause``, and ``safety_events`` (set only where the safety supervisor latched a
+safe state at this step: that sub-env terminates alone, as a physically impossible one).
+Each sub-env has its own supervisor (``safety=False`` disables them all).
 
 Autoreset: ``metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP`` (Gymnasium's default,
 https://farama.org/Vector-Autoreset-Mode): the step after a sub-env's terminated or
@@ -63,10 +66,12 @@ class KneeVectorEnv(VectorEnv):
     """N KneeGymEnv sub-environments whose twins step together (see the module doc)."""
 
     def __init__(self, scenario: ScenarioLike | Sequence[ScenarioLike] = "nominal_sine", num_envs: int | None = None,
-                 *, control_timestep: float = 0.01, duration: float | None = None, threads: int = 1) -> None:
+                 *, control_timestep: float = 0.01, duration: float | None = None, threads: int = 1,
+                 safety: bool = True) -> None:
         chosen = _scenario_list(scenario, num_envs)
         self.metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
-        self.envs = tuple(KneeGymEnv(s, control_timestep=control_timestep, duration=duration) for s in chosen)
+        self.envs = tuple(KneeGymEnv(s, control_timestep=control_timestep, duration=duration, safety=safety)
+                          for s in chosen)
         self.batch = TwinBatch([env.twin for env in self.envs], threads)
         self.num_envs = len(self.envs)
         self.threads = threads
@@ -119,7 +124,7 @@ class KneeVectorEnv(VectorEnv):
             for row in stepping.tolist():
                 self.envs[row].require_running()
             for row in stepping.tolist():
-                batch.begin_one(row, duties[row], dt)
+                batch.begin_one(row, self.envs[row].supervised(duties[row]), dt)
             batch.advance_parallel(stepping)
             for row in stepping.tolist():
                 env = self.envs[row]

@@ -27,10 +27,12 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*Box observation space (minimum
 
 def _fragile():
     """nominal_sine on a plant that bang-bang valve duties drive out of the PMAs' 0-25 %
-    contraction within a few ticks: a 10 g shank without friction, 2.5 ms steps."""
+    contraction within a few ticks: a 10 g shank without friction, 2.5 ms steps; no
+    supervisor (it would stop the bang-bang before the state becomes impossible)."""
     sc = load_scenario("nominal_sine")
     return dataclasses.replace(sc, name="fragile", plant=dataclasses.replace(
-        sc.plant, shank_mass=0.01, knee_friction=0.0, timestep=0.0025))
+        sc.plant, shank_mass=0.01, knee_friction=0.0, timestep=0.0025),
+        safety=dataclasses.replace(sc.safety, enabled=False))
 
 
 def _bang_bang(k: int) -> tuple[float, float]:
@@ -96,8 +98,11 @@ def test_observations_stay_in_the_space_and_layout_is_the_truth_with_ideal_senso
         assert obs in env.observation_space
         truth = env.twin.truth_sample()  # time, knee, knee velocity, hip, forces (2), pressures (2)
         ref = env.reference.sample(truth[0])
-        assert obs.tolist() == [*truth[1:], ref.angle, ref.velocity, ref.acceleration, ref.hip_angle]
-        obs, *_ = env.step(env.action_space.sample())
+        assert obs.tolist() == [*truth[1:], ref.angle, ref.velocity, ref.acceleration, ref.hip_angle,
+                                float(env.safety.tripped), float(env.safety.cause_index)]
+        obs, _, terminated, _, _ = env.step(env.action_space.sample())
+        if terminated:  # random duties may trip the supervisor
+            break
 
 
 def test_finite_bounds_only_where_the_physics_gives_them():
@@ -201,7 +206,7 @@ def test_vector_api_contract():
     vec = KneeVectorEnv("sine_position_noise", num_envs=4, duration=SHORT)
     assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
     assert vec.single_action_space == gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float64)
-    assert vec.action_space.shape == (4, 2) and vec.observation_space.shape == (4, 11)
+    assert vec.action_space.shape == (4, 2) and vec.observation_space.shape == (4, 13)
     assert vec.single_observation_space == KneeGymEnv("sine_position_noise").observation_space
     obs, _ = vec.reset(seed=[3, 3, 5, 5])
     assert obs in vec.observation_space and obs.dtype == np.float64
