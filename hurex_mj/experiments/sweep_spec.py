@@ -209,6 +209,19 @@ def _table(data: Mapping[str, Any], key: str) -> dict[str, Any]:
     return value
 
 
+def _overrides(data: Mapping[str, Any]) -> dict[str, Any]:
+    """[scenario]: scenario tables ([[scenario.faults]] an array of them), as a scenario file has them."""
+    overrides = _table(data, "scenario")
+    _reject_unknown("scenario", overrides, AXIS_TABLES)
+    for name, value in overrides.items():
+        array = name == "faults"  # [[faults]], the one array of tables among them
+        if not (isinstance(value, list) and all(isinstance(v, dict) for v in value) if array
+                else isinstance(value, dict)):
+            shape = f"[[scenario.{name}]] tables" if array else f"a table ([scenario.{name}])"
+            raise SweepError(f"scenario.{name} must be {shape}, got {value!r}", key=f"scenario.{name}")
+    return overrides
+
+
 def _base(data: Mapping[str, Any], source: Path | None) -> tuple[Path, dict[str, Any]]:
     if "base" not in data:
         raise SweepError("base is missing; it is required: a shipped scenario name or a .toml path relative to the "
@@ -334,8 +347,7 @@ def parse_sweep(data: Mapping[str, Any], *, name: str = "sweep", source: Path | 
         size = math.prod(len(a.values) for a in axes)
         if size > CASES.high:
             raise SweepError(f"axis: the grid has {size} cases, more than {CASES.high:g}", key="axis")
-    overrides = _table(data, "scenario")
-    _reject_unknown("scenario", overrides, AXIS_TABLES)
+    overrides = _overrides(data)
     base_controllers = base_data.get("run", {}).get("controllers", list(schema.DEFAULT_CONTROLLERS))
     controllers = _check(SPEC_KEYS, "", "controllers", data.get("controllers", base_controllers))
     report = _table(data, "report")
