@@ -7,6 +7,7 @@
 | `scenarios`, `params`, `schema` | :mod:`hurex_mj.cli.info` |
 | `demo` | :mod:`hurex_mj.cli.demo` |
 | `bench` | :mod:`hurex_mj.cli.bench` |
+| `soak` | :mod:`hurex_mj.cli.soak` |
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
 | `identify pma`, `identify device` | :mod:`hurex_mj.cli.identify` |
 | `sweep SPEC`, `sweep-schema` | :mod:`hurex_mj.cli.sweep` |
@@ -29,7 +30,7 @@ import traceback
 import warnings
 from typing import Sequence
 
-from hurex_mj.cli import bench, demo, identify, info, paper, run, video
+from hurex_mj.cli import bench, demo, identify, info, paper, run, soak, video
 from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -53,6 +54,7 @@ COMMANDS: dict[str, Command] = {
     "schema": info.SCHEMA,
     "demo": demo.COMMAND,
     "bench": bench.COMMAND,
+    "soak": soak.COMMAND,
     "video": video.COMMAND,
     "identify": identify.COMMAND,
     "sweep": sweep_cli.COMMAND,
