@@ -140,7 +140,10 @@ class KneeTwin(TwinTruth):
             pressures_bar = (min(DEFAULT_PRESSURE_BAR, p.supply_pressure_bar),) * 2
         check_number("knee", knee, -p.knee_limit, p.knee_limit, "rad")
         check_number("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
-        pressures = tuple(pressures_bar)
+        try:
+            pressures = tuple(pressures_bar)
+        except TypeError:  # not a sequence (a number, None): the user's input, named
+            pressures = ()
         if len(pressures) != 2:
             raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
@@ -194,7 +197,10 @@ class KneeTwin(TwinTruth):
 
     def _begin_step(self, valves: Sequence[float], duration: float | None) -> int:
         """Check the duties and the twin, write the duties; returns the timesteps to take."""
-        duties = valves if type(valves) is tuple else tuple(valves)
+        try:
+            duties = valves if type(valves) is tuple else tuple(valves)
+        except TypeError:  # not a sequence (a number, None): the user's input, named below
+            duties = ()
         if len(duties) != 2:
             raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):

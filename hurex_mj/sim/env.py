@@ -143,7 +143,10 @@ class KneeEnv(dm_env.Environment):
 
 def _duties(action) -> np.ndarray:
     """The action as two real duties; InputError naming the action spec otherwise."""
-    values = np.asarray(action)
+    try:
+        values = np.asarray(action)
+    except (ValueError, TypeError):  # a ragged list
+        values = np.asarray(None)
     if (values.shape != (2,) or values.dtype == np.bool_
             or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer))
             or not np.all(np.isfinite(values))):

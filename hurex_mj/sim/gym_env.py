@@ -182,8 +182,8 @@ class KneeGymEnv(gymnasium.Env):
     # ---- the halves of a step, shared with the vector env ----
     def check_action(self, action: Any) -> tuple[float, float]:
         """The action as two finite duties; InputError naming the action space otherwise."""
-        values = np.asarray(action)
-        if (values.shape != (2,) or values.dtype == np.bool_
+        values = as_array(action)
+        if (values is None or values.shape != (2,) or values.dtype == np.bool_
                 or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer))
                 or not np.all(np.isfinite(values))):
             raise InputError(f"action = {action!r} is not in the action space {self.action_space}: "
@@ -248,6 +248,14 @@ def as_scenario(scenario: str | Path | scenarios.Scenario) -> scenarios.Scenario
     if not isinstance(scenario, (str, Path)):
         raise InputError(f"scenario = {scenario!r} must be a shipped scenario name, a .toml path or a Scenario")
     return scenarios.load_scenario(scenario)
+
+
+def as_array(value: Any) -> np.ndarray | None:
+    """`value` as a numpy array, or None when numpy cannot make one (a ragged list)."""
+    try:
+        return np.asarray(value)
+    except (ValueError, TypeError):
+        return None
 
 
 def observation_bounds(twin) -> tuple[np.ndarray, np.ndarray]:

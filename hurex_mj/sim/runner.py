@@ -15,7 +15,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from hurex_mj.controllers.base import Controller, ReferenceSample
-from hurex_mj.core.fields import FieldError
+from hurex_mj.core.fields import FieldError, check_number
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
 from hurex_mj.plant.faults import FaultSchedule
 from hurex_mj.plant.twin import KneeTwin
@@ -37,6 +37,8 @@ def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float =
     it statically at mean cable tension `mean_force` N (clipped to [0, supply]), the sensor
     noise re-seeded with `seed` (None: the twin's own seed); returns the first measurement."""
     start = reference.sample(0.0)
+    limit = twin.params.knee_limit  # before the statics, which a non-finite angle would break
+    check_number("reference angle at t = 0", start.angle, -limit, limit, "rad")
     pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
                                       twin.muscle)
     return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)),

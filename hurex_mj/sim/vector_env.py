@@ -57,7 +57,7 @@ from hurex_mj.core.fields import InputError
 from hurex_mj.plant.batch import TwinBatch
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
-from hurex_mj.sim.gym_env import OBSERVATION_NAMES, KneeGymEnv, stack_bounds
+from hurex_mj.sim.gym_env import OBSERVATION_NAMES, KneeGymEnv, as_array, stack_bounds
 
 ScenarioLike = str | Path | scenarios.Scenario
 
@@ -146,11 +146,12 @@ class KneeVectorEnv(VectorEnv):
 
     def _check_actions(self, actions: Any) -> list[tuple[float, float]]:
         """The (N, 2) actions as N pairs of finite duties; InputError naming the action space otherwise."""
-        values = np.asarray(actions)
-        if (values.shape != (self.num_envs, 2) or values.dtype == np.bool_
+        values = as_array(actions)
+        if (values is None or values.shape != (self.num_envs, 2) or values.dtype == np.bool_
                 or not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer))
                 or not np.all(np.isfinite(values))):
-            raise InputError(f"actions (shape {values.shape}, dtype {values.dtype}) are not in the action space "
+            shape = "ragged" if values is None else f"shape {values.shape}, dtype {values.dtype}"
+            raise InputError(f"actions ({shape}) are not in the action space "
                              f"{self.action_space}: one pair of finite valve duties per sub-env, shape "
                              f"({self.num_envs}, 2), in [-1, 1] (finite values outside are clipped)")
         return [(float(a), float(b)) for a, b in values.astype(np.float64).tolist()]
