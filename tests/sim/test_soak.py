@@ -8,6 +8,7 @@ an event for every injected detectable fault and none outside a fault window.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -105,3 +106,20 @@ def test_bad_soak_settings_name_the_field():
         SoakSettings(duration=0.0)
     with pytest.raises(InputError, match="soak.seed"):
         SoakSettings(seed=-1)
+
+
+def test_the_command_prints_the_figures_and_writes_json_without_nan(tmp_path, capsys):
+    from hurex_mj.cli.app import run_command
+    from hurex_mj.cli.soak import _json_safe
+
+    out = tmp_path / "soak.json"
+    assert run_command(["soak", "--duration", "15", "--no-tracemalloc", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "air balance at" in printed and "faults: 1 injected" in printed
+    figures = json.loads(out.read_text())  # strict JSON: NaN would not load back as a number
+    assert figures["faults"][0]["kind"] == "supply_loss" and figures["faults"][0]["asked"] is None
+    assert _json_safe({"a": [math.nan, (1.0, math.inf)], "b": {"c": -math.inf}}) == {"a": [None, [1.0, None]],
+                                                                                    "b": {"c": None}}
+    with pytest.raises(SystemExit) as exit_info:
+        run_command(["soak", "--duration", "0"])
+    assert exit_info.value.code == 2 and "--duration" in capsys.readouterr().err
