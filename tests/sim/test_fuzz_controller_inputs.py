@@ -6,8 +6,9 @@ supervised closed loop, and malformed actions and arguments through the envs and
   far out of range or NaN. The run must end normally (a whole RunLog, a finite plant
   state) or with a supervisor event; a non-finite reading of a channel the supervisor
   reads must trip ``sensor_nan`` at the very tick it is read (the hip encoder is not one:
-  the controllers use the prescribed hip, and a NaN there changes nothing), a non-finite
-  reference the watchdog at its tick. A reference whose first angle is outside the knee's
+  the controllers use the prescribed hip, and a NaN there changes nothing). A non-finite
+  reference later in the run is the controller's to handle (non-finite duties trip the
+  watchdog; a controller that shapes its reference may answer finite ones). A reference whose first angle is outside the knee's
   range is an InputError naming it (the run starts at rest there). Never an uncaught
   exception, never a lost log.
 - Envs (dm_env, Gymnasium, vector) and ``KneeTwin.step``/``reset``: any action or argument
@@ -137,9 +138,6 @@ def test_corrupted_readings_and_references_end_normally_or_with_an_event(loop_pa
     for tick in faults.non_finite_ticks:  # a non-finite reading is seen at the tick it is read
         if tick < TICKS and not any(t < tick for t in events):
             assert events.get(tick) == "sensor_nan", (tick, log.events)
-    for tick, _, value in references:  # a non-finite reference makes non-finite duties: the watchdog's
-        if not math.isfinite(value) and tick < TICKS:
-            assert any(t <= tick for t in events), (tick, log.events)
 
 
 ACTIONS = st.one_of(
