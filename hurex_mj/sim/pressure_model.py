@@ -9,7 +9,7 @@ evaluations and, with a valve open, two flow evaluations (more for a big valve, 
 
 from __future__ import annotations
 
-from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR
+from hurex_mj.core.units import EQ14_OFFSET_RAD, MAX_CONTRACTION_M, PA_PER_BAR
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 
@@ -51,12 +51,14 @@ class PressurePredictor:
         sign = 1.0 if k == 0 else -1.0
         start = initial + radius * (EQ14_OFFSET_RAD + sign * knee)
         travel = radius * velocity * self.sample_time * sign
-        mid = kernel.volume_m3(start + 0.5 * travel)
+        # Readings beyond the PMA's stroke (a corrupt encoder or velocity channel) would give
+        # eq 9 volumes it has no meaning for; the limit checks report those readings.
+        v_start, v_mid, v_end = (kernel.volume_m3(_in_stroke(c)) for c in (start, start + 0.5 * travel, start + travel))
         gamma, atm = self._gamma, self._atm
-        pressure = (p_bar * PA_PER_BAR + atm) * (kernel.volume_m3(start) / mid) ** gamma
+        pressure = (p_bar * PA_PER_BAR + atm) * (v_start / v_mid) ** gamma
         if inlet > 0.0 or exhaust > 0.0:
-            pressure = self._flow_step(pressure, inlet, exhaust, gamma * self._rt / mid)
-        return (pressure * (mid / kernel.volume_m3(start + travel)) ** gamma - atm) / PA_PER_BAR
+            pressure = self._flow_step(pressure, inlet, exhaust, gamma * self._rt / v_mid)
+        return (pressure * (v_mid / v_end) ** gamma - atm) / PA_PER_BAR
 
     def _flow_step(self, pressure: float, inlet: float, exhaust: float, scale: float) -> float:
         """The pressure (Pa) after one tick of the valves' flow alone; `scale` = gamma R T / V."""
@@ -81,6 +83,13 @@ class PressurePredictor:
         if exhaust > 0.0:
             flow -= kernel.mass_flow(exhaust, p, self._atm, cf, cr, g, ch, un)
         return scale * flow
+
+
+
+
+def _in_stroke(contraction_m: float) -> float:
+    """The contraction, m, within the PMA's stroke [0, 25 %] (Festo datasheet)."""
+    return 0.0 if contraction_m < 0.0 else (MAX_CONTRACTION_M if contraction_m > MAX_CONTRACTION_M else contraction_m)
 
 
 __all__ = ["PressurePredictor", "STIFF_STEP"]
