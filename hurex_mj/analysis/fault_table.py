@@ -189,8 +189,14 @@ def _row(name: str, controller: str, record: Mapping[str, Any], f: Mapping[str, 
     if f["events_before_fault"]:
         cause += f" ({f['events_before_fault']} event(s) before the fault)"
     return (f"| `{name}` | {label(controller)} | `{f['fault']}` at {f['fault_start_s']:g} s | {cause} | {detection} | "
-            f"{safe} | {f['safe_state'] or '-'} | {pressure} | {knee} | {_number(f['peak_velocity_after_deg_s'], 1)} | "
+            f"{safe} | {_safe_state(f)} | {pressure} | {knee} | {_number(f['peak_velocity_after_deg_s'], 1)} | "
             f"{'**' + _cell(lost) + '**' if lost else 'nothing'} |")
+
+
+def _safe_state(f: Mapping[str, Any]) -> str:
+    """The safe state latched on detection, and the ones it escalated to (hold, then brace at +20 ms)."""
+    escalations = f.get("escalations") or []
+    return ", then ".join([f["safe_state"] or "-", *escalations])
 
 
 def _undetected(found: Mapping[str, Sequence[str]]) -> str:

@@ -99,6 +99,8 @@ def fault_figures(log: Any, scenario: Scenario) -> dict[str, Any]:
         "cause": first["cause"] if first is not None else "",
         "reaction": first["reaction"] if first is not None else "",
         "safe_state": state,
+        "escalations": [f"{e['reaction'].rsplit(' ', 1)[-1]} at +{(e['time_s'] - first['time_s']) * 1e3:.0f} ms"
+                        for e in after_start[1:] if e["reaction"].startswith("escalated")] if first is not None else [],
         "detection_ms": (first["time_s"] - start) * 1e3 if first is not None else math.nan,
         "safe_state_ticks_after_detection": ticks,
         "peak_pressure_bar": float(np.max(log.pressures_bar)),

@@ -128,6 +128,14 @@ def test_fault_figures_measure_the_delay_to_the_safe_state():
                                               scenario_with_fault()))["safe_state"] is True
 
 
+def test_an_escalation_is_reported_after_the_safe_state_it_started_from():
+    log = make_log(300, events=[event(1.0, "pressure_rise", "safe state hold, watching PMA 0 for a runaway"),
+                                event(1.02, "pressure_runaway", "escalated from hold to brace")])
+    f = fault_figures(log, scenario_with_fault())
+    assert f["safe_state"] == "hold" and f["escalations"] == ["brace at +20 ms"]
+    assert fault_table._safe_state(f) == "hold, then brace at +20 ms"
+
+
 def test_an_event_before_the_fault_is_a_false_alarm_not_a_detection():
     log = make_log(300, events=[event(0.5), event(1.2, "encoder_jump", "already in safe state hold")])
     f = fault_figures(log, scenario_with_fault())
