@@ -143,6 +143,20 @@ def write_worst(out: Path, rows: Sequence[dict[str, Any]], controllers: Sequence
     return written
 
 
+def _events_line(rows: Sequence[dict[str, Any]], controllers: Sequence[str]) -> str:
+    """How many finished runs the safety supervisor acted in, per controller, and their first causes."""
+    ok = [r for r in rows if r["status"] == "ok"]
+    if not any(r.get("supervised") for r in ok):
+        return "Safety supervisor: off (or not recorded) in every run."
+    parts = []
+    for c in controllers:
+        tripped = [r for r in ok if r["controller"] == c and (r.get("event_count") or 0) > 0]
+        causes = sorted({str(r.get("first_event_cause")) for r in tripped})
+        parts.append(f"{controller_label(c)} {len(tripped)} of {sum(1 for r in ok if r['controller'] == c)}"
+                     + (f" (first causes: {', '.join(f'`{x}`' for x in causes)})" if causes else ""))
+    return "Safety supervisor events (runs in which it acted): " + "; ".join(parts) + "."
+
+
 def summary_lines(rows: Sequence[dict[str, Any]], spec: SpecSummary, level: str = "##") -> list[str]:
     """The summary table per controller, the pressure margin and the answer, as Markdown
     lines under headings of `level` (also used by REPORT.md)."""
@@ -165,6 +179,7 @@ def summary_lines(rows: Sequence[dict[str, Any]], spec: SpecSummary, level: str 
         lines += ["", f"Highest PMA pressure of the sweep: {max(ok_peaks):.3f} bar, {PMA_RATING_BAR - max(ok_peaks):.3f} "
                       f"bar below the {PMA_RATING_BAR:g} bar rating (a PMA fills from the supply, so it never exceeds "
                       "the supply pressure)."]
+    lines += ["", _events_line(rows, spec.controllers)]
     if spec.answer is not None:
         a = spec.answer
         lines += ["", f"{level} Smallest `{a['axis']}` with {controller_label(a['controller'])} `{a['metric']}` <= "

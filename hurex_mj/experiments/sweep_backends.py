@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import hurex_mj
-from hurex_mj.analysis.metrics import compute_metrics
+from hurex_mj.analysis.metrics import compute_metrics, event_metrics
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import run_scenario
 from hurex_mj.sim.scenario import Scenario
@@ -61,6 +61,18 @@ class MissingExtra(RuntimeError):
     """An optional dependency of the chosen output or backend is not installed."""
 
 
+def run_metrics(log: Any, scenario: Scenario) -> dict[str, Any]:
+    """A finished run's record fields: ``metrics`` (:func:`compute_metrics`, the valve area
+    and the supervisor's event count, first event time and cause: table columns) and
+    ``events`` (the supervisor's events themselves, kept in the run's file)."""
+    plant = scenario.plant
+    metrics = compute_metrics(log, plant.supply_pressure_bar)
+    metrics["valve_area_max_m2"] = float(plant.valve_area_max)
+    events = event_metrics(log)
+    metrics.update({k: events[k] for k in ("supervised", "event_count", "first_event_s", "first_event_cause")})
+    return {"metrics": metrics, "events": events["events"]}
+
+
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task; never raises for the run's own failure. Returns {"case", "controller",
     "hash", "status": "ok" | "failed", "wall_s", and "metrics" (the run record of
@@ -70,10 +82,7 @@ def run_task(task: Task) -> dict[str, Any]:
     outcome: dict[str, Any] = {"case": task.case_id, "controller": task.controller, "hash": task.identity}
     try:
         log = run_scenario(task.scenario, task.controller)
-        plant = task.scenario.plant
-        metrics = compute_metrics(log, plant.supply_pressure_bar)
-        metrics["valve_area_max_m2"] = float(plant.valve_area_max)
-        outcome.update(status="ok", metrics=metrics)
+        outcome.update(status="ok", **run_metrics(log, task.scenario))
     except Exception as exc:  # recorded with the case; the sweep goes on
         outcome.update(status="failed", error={"type": type(exc).__name__, "message": str(exc),
                                                "physically_impossible": isinstance(exc, PhysicallyImpossibleState),

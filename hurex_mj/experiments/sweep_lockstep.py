@@ -15,8 +15,7 @@ import time
 import traceback
 from typing import Any, Sequence
 
-from hurex_mj.analysis.metrics import compute_metrics
-from hurex_mj.experiments.sweep_backends import Task, run_task
+from hurex_mj.experiments.sweep_backends import Task, run_metrics, run_task
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
@@ -67,9 +66,6 @@ def run_lockstep_group(tasks: Sequence[Task], threads: int = 1) -> list[dict[str
                     log = log.during(task.scenario.name, task.controller, setup.twin.time)
                 outcome.update(status="failed", error=_failure(log))
             else:
-                plant = task.scenario.plant
-                metrics = compute_metrics(log, plant.supply_pressure_bar)
-                metrics["valve_area_max_m2"] = float(plant.valve_area_max)
-                outcome.update(status="ok", metrics=metrics)
+                outcome.update(status="ok", **run_metrics(log, task.scenario))
             outcomes[k] = outcome
     return outcomes  # type: ignore[return-value]

@@ -3,7 +3,7 @@
 | path (under the output folder) | content |
 |---|---|
 | `sweep.json` | the spec (its text, design, axes), the number of cases and runs |
-| `cases/<case>-<controller>.json` | one finished run: swept values, status, error, metrics, identity hash |
+| `cases/<case>-<controller>.json` | one finished run: swept values, status, error, metrics, supervisor events, identity hash |
 | `results.parquet`, `results.csv` | one row per case x controller (:mod:`hurex_mj.analysis.sweep_table`) |
 | `plots/*.png` | metric vs each axis, heat maps, distributions (:mod:`hurex_mj.analysis.sweep_plots`) |
 | `SWEEP.md`, `worst/*.toml` | summary, answer, worst runs as runnable scenarios (:mod:`hurex_mj.analysis.sweep_report`) |
@@ -80,10 +80,11 @@ def _done(path: Path, identity: str, retry_failed: bool) -> bool:
 
 
 def write_run(out_dir: Path, case: Case, outcome: dict[str, Any]) -> Path:
-    """One run's file, atomically: its values, status, error and metrics."""
+    """One run's file, atomically: its values, status, error, metrics and supervisor events."""
     record = {"case": outcome["case"], "controller": outcome["controller"], "hash": outcome["hash"],
               "values": case.values, "status": outcome["status"], "wall_s": outcome["wall_s"],
-              "error": outcome.get("error"), "metrics": json_safe(outcome["metrics"]) if "metrics" in outcome else None}
+              "error": outcome.get("error"), "metrics": json_safe(outcome["metrics"]) if "metrics" in outcome else None,
+              "events": [json_safe(e) for e in outcome.get("events", ())]}
     return write_json(run_file(out_dir, outcome["case"], outcome["controller"]), record)
 
 

@@ -78,3 +78,16 @@ def test_toml_text_reads_back_identically() -> None:
             "run": {"seed": 4294967295, "end_s": math.inf, "flag": True, "text": 'say "hi"\n'}}
     assert tomllib.loads(dumps(data, "# a header")) == data
     assert dumps(data, "# a header").startswith("# a header\n")
+
+
+def test_the_summary_counts_the_runs_the_supervisor_acted_in() -> None:
+    from hurex_mj.analysis.sweep_report import _events_line
+
+    quiet = dict(supervised=True, event_count=0, first_event_cause="")
+    table = [_row("case-00000", "pid", 0.2, **quiet), _row("case-00001", "pid", 0.2, supervised=True, event_count=2,
+                                                             first_event_cause="knee_soft_limit"),
+             _row("case-00000", "ff_pid", 0.1, **quiet), _row("case-00001", "ff_pid", None)]
+    assert _events_line(table, ["pid", "ff_pid"]) == (
+        "Safety supervisor events (runs in which it acted): PID 1 of 2 (first causes: `knee_soft_limit`); "
+        "FF+PID 0 of 1.")
+    assert _events_line([_row("case-00000", "pid", 0.2)], ["pid"]).startswith("Safety supervisor: off")
