@@ -59,7 +59,7 @@ from dm_env import specs
 from hurex_mj.core.fields import InputError
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
-from hurex_mj.sim.env_safety import SafetyLayer
+from hurex_mj.sim.env_safety import SafetyLayer, check_safety_flag
 from hurex_mj.sim.runner import reset_on_reference
 
 #: Tracking error at which the reward halves, rad (1 degree).
@@ -71,6 +71,7 @@ class KneeEnv(dm_env.Environment):
 
     def __init__(self, scenario: scenarios.Scenario, *, control_timestep: float = 0.01,
                  duration: float | None = None, safety: bool = True) -> None:
+        check_safety_flag(safety)
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin
@@ -83,8 +84,6 @@ class KneeEnv(dm_env.Environment):
             raise InputError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
                              f"timesteps of {dt:g} s")
         self.control_timestep = control_timestep
-        if not isinstance(safety, bool):
-            raise InputError(f"safety = {safety!r} must be True (the scenario's [safety] supervisor) or False (none)")
         self.safety = SafetyLayer(setup, control_timestep, enabled=safety)
         #: The last sensor reading (sensor faults applied): what the observation shows.
         self.measurement = None

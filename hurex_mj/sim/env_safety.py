@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from hurex_mj.core.fields import InputError
 from hurex_mj.sim.build import Setup, make_supervisor
 from hurex_mj.sim.supervisor import CAUSES
 
@@ -33,6 +34,13 @@ from hurex_mj.sim.supervisor import CAUSES
 SAFETY_CAUSES: tuple[str, ...] = tuple(CAUSES)
 #: ``safety_cause`` while the supervisor has not tripped (or is disabled).
 NO_CAUSE = -1
+
+
+def check_safety_flag(safety: Any) -> bool:
+    """An environment's ``safety`` argument: True (the scenario's [safety] supervisor) or False (none)."""
+    if not isinstance(safety, bool):
+        raise InputError(f"safety = {safety!r} must be True (the scenario's [safety] supervisor) or False (none)")
+    return safety
 
 
 class SafetyLayer:
@@ -92,4 +100,4 @@ class SafetyLayer:
         return (1.0 if self.tripped else 0.0), float(self.cause_index)
 
 
-__all__ = ["SafetyLayer", "SAFETY_CAUSES", "NO_CAUSE"]
+__all__ = ["check_safety_flag", "SafetyLayer", "SAFETY_CAUSES", "NO_CAUSE"]

@@ -108,7 +108,7 @@ from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 from hurex_mj.sim.env import REWARD_SCALE_RAD
-from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyLayer
+from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyLayer, check_safety_flag
 from hurex_mj.sim.runner import reset_on_reference
 
 #: The id :func:`register_envs` registers.
@@ -131,8 +131,7 @@ class KneeGymEnv(gymnasium.Env):
     def __init__(self, scenario: str | Path | scenarios.Scenario = "nominal_sine", *, control_timestep: float = 0.01,
                  duration: float | None = None, safety: bool = True) -> None:
         scenario = as_scenario(scenario)
-        if not isinstance(safety, bool):
-            raise InputError(f"safety = {safety!r} must be True (the scenario's [safety] supervisor) or False (none)")
+        check_safety_flag(safety)
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin
