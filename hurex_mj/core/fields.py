@@ -179,9 +179,8 @@ def _is_list_of(value: Any, count: int) -> bool:
     return len(value) == count and hasattr(value, "__getitem__")
 
 
-@dataclass(frozen=True)
-class Pair:
-    """Two numbers [flexor, extensor], each checked by `item`."""
+class _OfItems:
+    """Unit and source of a spec whose values are each checked by one Field, `item`."""
 
     item: Field
 
@@ -192,6 +191,13 @@ class Pair:
     @property
     def source(self) -> str:
         return self.item.source
+
+
+@dataclass(frozen=True)
+class Pair(_OfItems):
+    """Two numbers [flexor, extensor], each checked by `item`."""
+
+    item: Field
 
     def check(self, name: str, value: Any) -> tuple[float, float]:
         if not _is_list_of(value, 2):
@@ -204,19 +210,11 @@ class Pair:
 
 
 @dataclass(frozen=True)
-class Vector:
+class Vector(_OfItems):
     """A fixed list of numbers, one per name of `names`, each checked by `item`."""
 
     names: tuple[str, ...]
     item: Field
-
-    @property
-    def unit(self) -> str:
-        return self.item.unit
-
-    @property
-    def source(self) -> str:
-        return self.item.source
 
     def check(self, name: str, value: Any) -> tuple[float, ...]:
         if not _is_list_of(value, len(self.names)):
