@@ -19,12 +19,13 @@ Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings o
    the paper.
 
    *Why the band.* The integral is there for slow torque errors of the model, whose
-   tracking errors stay below a degree on every paper case; the band leaves those alone.
-   The error of a step's transient is the loop's lag, not a model error: integrated in
-   full it winds the integral up by the area of the lag, and the knee overshoots by that
-   area's torque over K (24 % on the 10 deg step with a 0.5 s rise, FF+PID 65 % with a
-   15 ms rise). Clipped, the integral grows at most K_i band per second while the error is
-   large, and any constant error is still removed (the clipped error keeps its sign).
+   tracking errors stay below a degree on the paper's model-error cases; the band leaves
+   those alone. The error of a step's transient is the loop's lag, not a model error:
+   integrated in full it winds the integral up by the area of the lag, and the knee
+   overshoots by that area's torque over K. Clipped, the integral grows at most
+   K_i band per second while the error is large, and any constant error is still removed
+   (the clipped error keeps its sign). The price is slower integral action on large slow
+   errors, such as the baseline's on a gait (README, issue #8).
 
    *Why an integral term* (the paper's impedance is a PD, ``integral_gain=0`` gives it):
    on this plant a PD cannot meet the issue's targets for the +-50 % mass cases and the
