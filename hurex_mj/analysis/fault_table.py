@@ -3,7 +3,8 @@
 The figures of a row are the run record's ``fault`` entry
 (:func:`hurex_mj.experiments.fault_checks.fault_figures`, measured from the run's log) and
 its events; whether its results were written is checked here on the files themselves.
-The targets of issue #12 and the faults that cannot meet them are declared here, once:
+The targets of issue #12 are declared here, once; what each fault kind can meet is the
+kind's own (``detection`` and ``detection_reason`` of :mod:`hurex_mj.plant.faults`):
 
 | target | met when |
 |---|---|
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from hurex_mj.analysis.records import controller_label as label
-from hurex_mj.plant.faults import FAULT_CLASSES
+from hurex_mj.plant.faults import FAULT_CLASSES, kinds_where
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.supervisor import LEAK, SafetySettings
 
@@ -42,39 +43,41 @@ def _leaky_ticks(per_tick_deg: float) -> float:
     return math.inf if fill >= 1.0 else math.ceil(math.log(1.0 - fill) / math.log(LEAK))
 
 
-#: Sensor faults that are detected, but not within the target, and why (physics, not tuning).
-SLOW_SENSOR_FAULTS: dict[str, str] = {
-    "encoder_freeze": (
-        "a frozen encoder keeps reading a valid angle; the supervisor sees it only once the velocity channel has "
-        f"integrated more than {_ENCODER_TOLERANCE_DEG:.1f} deg of motion (a leaky sum, {_LEAK_TICKS:.0f} ticks) "
-        "while the reading stands still, so it takes that tolerance over the knee's speed: hundreds of ms at the "
-        "few deg/s of the sine and the 16 s gait, and a knee at rest cannot show it at all"),
-    "encoder_drift": (
-        "a drift adds a slowly growing offset to a valid angle; the encoder-vs-velocity check sees it once the "
-        f"offset's leaky sum ({_LEAK_TICKS:.0f} ticks) passes {_ENCODER_TOLERANCE_DEG:.1f} deg, which takes a "
-        f"drift of 2 deg/s {_leaky_ticks(2.0 * 0.01):.0f} ticks at 100 Hz, and a drift slower than the tolerance over "
-        f"the leak's time constant ({_ENCODER_TOLERANCE_DEG / (0.01 * _LEAK_TICKS):.1f} deg/s at 100 Hz) is never "
-        "seen by it"),
+#: The supervisor's figures a kind's ``detection_reason`` may name as ``{name}`` fields.
+REASON_FIGURES: dict[str, float] = {
+    "tolerance_deg": _ENCODER_TOLERANCE_DEG, "leak_ticks": _LEAK_TICKS,
+    "drift_ticks_at_2_deg_s": _leaky_ticks(2.0 * 0.01),
+    "slowest_drift_deg_s": _ENCODER_TOLERANCE_DEG / (0.01 * _LEAK_TICKS),
 }
-#: Faults no sensor can tell from a healthy device, and why.
-UNDETECTABLE_FAULTS: dict[str, str] = {
-    "valve_lag": (
-        "a slowed valve still opens as far as it is told, only later; while the duties change slowly against its "
-        "time constant (the sine, the 16 s gait) the feedback absorbs the lag and the pressures stay within the "
-        "pneumatic model's tolerance, so nothing a sensor measures departs from a healthy valve's, and nothing "
-        "is lost (its row's limits say so)"),
-}
+
+
+def _reasons(detection: str, where: str | None = None) -> dict[str, str]:
+    """Kind -> its ``detection_reason`` with the supervisor's figures, for the registered kinds
+    of that `detection` (and acting in `where`, if given)."""
+    return {kind: cls.detection_reason.format(**REASON_FIGURES) for kind, cls in FAULT_CLASSES.items()
+            if cls.detection == detection and where in (None, cls.where)}
+
+
+def slow_sensor_faults() -> dict[str, str]:
+    """Sensor faults that are detected, but not within the target, and why (physics, not tuning):
+    the kinds of ``detection = "late"``."""
+    return _reasons("late", "sensors")
+
+
+def undetectable_faults() -> dict[str, str]:
+    """Faults no sensor can tell from a healthy device, and why: the kinds of ``detection = "never"``."""
+    return _reasons("never")
 
 
 def sensor_fault_kinds() -> tuple[str, ...]:
     """The fault kinds that act in the sensor path (:mod:`hurex_mj.plant.faults`)."""
-    return tuple(kind for kind, cls in FAULT_CLASSES.items() if cls.where == "sensors")
+    return kinds_where("sensors")
 
 
 def detectable_within_target() -> tuple[str, ...]:
     """The sensor faults that must be detected within :data:`DETECTION_TARGET_MS`: every
-    sensor fault but those declared slow or undetectable above, with their reasons."""
-    return tuple(k for k in sensor_fault_kinds() if k not in SLOW_SENSOR_FAULTS and k not in UNDETECTABLE_FAULTS)
+    sensor fault but those whose kind declares it slow or undetectable, with their reasons."""
+    return tuple(k for k in sensor_fault_kinds() if FAULT_CLASSES[k].detection == "detected")
 
 
 def verdicts(figures: Mapping[str, Any]) -> dict[str, bool | None]:
@@ -204,7 +207,7 @@ def _undetected(found: Mapping[str, Sequence[str]]) -> str:
         return "Every fault of the set was detected."
     lines = ["**Not detected:**"]
     for kind, runs in found.items():
-        reason = UNDETECTABLE_FAULTS.get(kind, "**no reason declared: a fault the supervisor should have seen**")
+        reason = undetectable_faults().get(kind, "**no reason declared: a fault the supervisor should have seen**")
         lines.append(f"- `{kind}` ({', '.join(runs)}): {reason}.")
     return "\n".join(lines)
 
@@ -215,7 +218,7 @@ def _late(found: Sequence[tuple[str, str, Mapping[str, Any]]]) -> str:
     lines = [f"**Sensor faults detected later than {DETECTION_TARGET_MS:g} ms:**"]
     for kind in dict.fromkeys(f["fault"] for _, _, f in found):
         runs = ", ".join(f"`{n}` / {label(c)} {f['detection_ms']:.0f} ms" for n, c, f in found if f["fault"] == kind)
-        reason = SLOW_SENSOR_FAULTS.get(kind, "**declared detectable within the target: a regression**")
+        reason = slow_sensor_faults().get(kind, "**declared detectable within the target: a regression**")
         lines.append(f"- `{kind}` ({runs}): {reason}.")
     return "\n".join(lines)
 
@@ -252,5 +255,6 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-__all__ = ["DETECTION_TARGET_MS", "SAFE_STATE_TARGET_TICKS", "SLOW_SENSOR_FAULTS", "UNDETECTABLE_FAULTS",
-           "sensor_fault_kinds", "detectable_within_target", "verdicts", "check_written", "fault_section"]
+__all__ = ["DETECTION_TARGET_MS", "SAFE_STATE_TARGET_TICKS", "REASON_FIGURES", "slow_sensor_faults",
+           "undetectable_faults", "sensor_fault_kinds", "detectable_within_target", "verdicts", "check_written",
+           "fault_section"]

@@ -86,8 +86,13 @@ U_EXHAUST_STUCK = (11, 12)  # the same for the exhaust valve (the valve bank's l
 U_EXTRA_LEAK = (13, 14)  # m^2 of extra always-open exhaust area (a hole in the PMA)
 U_CABLE_SLACK = (15, 16)  # m of extra cable length: the PMA sits that much more contracted
 U_CABLE_BROKEN = (17, 18)  # 1 = the cable carries no force
-#: The fault words in the order :meth:`hurex_mj.plant.twin.KneeTwin.set_fault_words` takes them.
-FAULT_WORDS = (U_SUPPLY_DROP, *U_INLET_STUCK, *U_EXHAUST_STUCK, *U_EXTRA_LEAK, *U_CABLE_SLACK, *U_CABLE_BROKEN)
+#: The plant-fault words by name -> userdata index, per PMA ``<word>_flexor`` / ``<word>_extensor``
+#: (the fault kinds of hurex_mj.plant.faults write them by name, KneeTwin.set_fault_words here).
+FAULT_WORDS: dict[str, int] = {"supply_drop": U_SUPPLY_DROP, **{
+    f"{word}_{pma}": index for word, pair in (("inlet_stuck", U_INLET_STUCK), ("exhaust_stuck", U_EXHAUST_STUCK),
+                                              ("extra_leak", U_EXTRA_LEAK), ("cable_slack", U_CABLE_SLACK),
+                                              ("cable_broken", U_CABLE_BROKEN))
+    for pma, index in zip(("flexor", "extensor"), pair)}}
 USERDATA_SIZE = 19
 
 

@@ -253,15 +253,19 @@ class KneeTwin(TwinTruth):
             self._callbacks.step_missed = missed
             raise
 
-    def set_fault_words(self, words: Sequence[float]) -> None:
-        """Write the plant-fault words both callback backends read (the order of
-        :data:`hurex_mj.plant.layout.FAULT_WORDS`: supply drop Pa, inlet stuck (2), exhaust
-        stuck (2), extra leak m^2 (2), cable slack m (2), cable broken (2); 0 = no fault).
-        Cleared by :meth:`reset`; :mod:`hurex_mj.plant.faults` computes them."""
+    def set_fault_words(self, words: dict[str, float]) -> None:
+        """Write plant-fault words both callback backends read, by name (the names of
+        :data:`hurex_mj.plant.layout.FAULT_WORDS`: ``supply_drop`` Pa, ``inlet_stuck_flexor``,
+        ``extra_leak_extensor`` m^2, ``cable_slack_flexor`` m ...; 0 = no fault); words not
+        named keep their value. Cleared by :meth:`reset`; :mod:`hurex_mj.plant.faults` computes them."""
+        unknown = [name for name in words if name not in FAULT_WORDS]
+        if unknown:
+            raise KeyError(f"no plant-fault word {', '.join(map(repr, unknown))}; the words are {', '.join(FAULT_WORDS)}")
         user = self.data.userdata
-        for adr, value in zip(FAULT_WORDS, words):
-            user[adr] = value
-        self._cable_faults = any(words[7:11])
+        for name, value in words.items():
+            user[FAULT_WORDS[name]] = value
+        # a slack or broken cable (cable_slack_*, cable_broken_*) changes the cable's truth
+        self._cable_faults = any(user[adr] for name, adr in FAULT_WORDS.items() if name.startswith("cable_"))
 
     # ---- ground truth (the accessors are TwinTruth's) ----
     def truth(self) -> Measurement:

@@ -1,18 +1,19 @@
 """A controller wrapped with the controller faults of a scenario (missed or late tick, raising, NaN duties).
 
-The wrapper reports each tick's simulated latency as ``latency`` (s): 0 normally, the
-fault's `latency` while a late-tick fault is active. The supervisor's watchdog reads that
-rather than the wall clock, so a run's events do not depend on how busy the machine is.
+Each active fault's kind says what it does to the answer
+(:class:`hurex_mj.plant.faults.ControllerFaultKind`); this wrapper only asks them, in
+their order of precedence. It reports each tick's simulated latency as ``latency`` (s):
+0 normally, the largest a fault active at the tick gives (a late tick's `latency`). The
+supervisor's watchdog reads that rather than the wall clock, so a run's events do not
+depend on how busy the machine is.
 """
 
 from __future__ import annotations
 
-import math
+from functools import partial
 from typing import Any, Sequence
 
-
-class ControllerFault(RuntimeError):
-    """Raised by a controller under a ``controller_raise`` fault."""
+from hurex_mj.plant.faults import ControllerFault
 
 
 class FaultyController:
@@ -34,17 +35,12 @@ class FaultyController:
         self.inner.reset()
 
     def step(self, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
-        active = [f.kind for f in self.faults if f.active(t)]
-        self.latency = max((f.latency for f in self.faults if f.kind == "controller_late_tick" and f.active(t)),
-                           default=0.0)
-        if "controller_raise" in active:
-            raise ControllerFault(f"injected controller fault at t = {t:.3f} s")
-        if "controller_missed_tick" in active:
-            return None
-        duties = self.inner.step(t, measurement, reference)
-        if "controller_nonfinite" in active:
-            return math.nan, math.nan
-        return duties
+        active = sorted((f for f in self.faults if f.active(t)), key=lambda f: f.precedence)
+        self.latency = max((f.tick_latency() for f in active), default=0.0)
+        answer = partial(self.inner.step, t, measurement, reference)
+        for fault in reversed(active):  # the first in precedence is asked first
+            answer = partial(fault.answer, t, answer)
+        return answer()
 
 
 __all__ = ["FaultyController", "ControllerFault"]

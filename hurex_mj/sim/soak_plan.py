@@ -2,7 +2,8 @@
 
 Drawn once from a seeded ``numpy.random.Generator`` before the run starts, so a soak is
 reproducible from its settings. Every fault is one of :mod:`hurex_mj.plant.faults`' kinds
-with the parameters of the shipped fault set (``scenarios/faults``) or drawn around them,
+with the parameters of the shipped fault set (``scenarios/faults``) or drawn around them
+(each kind's ``soak_keys``, its window its ``soak_window``),
 active from its arming time until it is cleared; faults never overlap, and after each one
 the plan leaves a quiet gap (the supervisor is reset when the fault clears, and the
 controller recovers the gait). The disturbances are knee loads the controllers do not
@@ -14,13 +15,13 @@ torque for tens of seconds, as a patient who starts to push or resist).
 | glitches: encoder spike, late controller tick, missed ticks | 10-50 ms | what the fault set injects; longer, a spike is an offset and a late tick a dead controller |
 | every other kind | `fault_min_s` to `fault_max_s` | long enough for the slowest detection of the fault set (about 1 s) |
 
-:data:`UNDETECTABLE` lists the kinds the supervisor is not expected to see (the fault
-set's finding: a 200 ms valve lag loses nothing and raises nothing).
+:data:`UNDETECTABLE` lists the kinds the supervisor is not expected to see (their
+``detection = "never"``, the fault set's finding: a 200 ms valve lag loses nothing and
+raises nothing).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,10 +32,11 @@ from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.plant import faults as kinds
 from hurex_mj.plant.disturbances import ConstantTorque, TorquePulse
 
-#: Kinds the supervisor is not expected to detect (docs/faults.md: a 200 ms lag is harmless and unseen).
-UNDETECTABLE = ("valve_lag",)
-#: Kinds injected as short glitches, and their window, s.
-GLITCHES = {"encoder_spike": (0.01, 0.05), "controller_late_tick": (0.01, 0.03), "controller_missed_tick": (0.01, 0.05)}
+#: Kinds the supervisor is not expected to detect (each kind's ``detection``; docs/faults.md: a
+#: 200 ms lag is harmless and unseen).
+UNDETECTABLE = kinds.kinds_detected("never")
+#: Kinds injected as short glitches, and their window, s (each kind's ``soak_glitch``).
+GLITCHES = {kind: cls.soak_glitch for kind, cls in kinds.FAULT_CLASSES.items() if cls.soak_glitch}
 
 
 @dataclass(frozen=True)
@@ -87,35 +89,14 @@ def _faults(rng: np.random.Generator, s: SoakSettings) -> tuple[Any, ...]:
     names = sorted(kinds.FAULT_CLASSES)
     out, t = [], s.first_fault
     while True:
-        kind = names[int(rng.integers(len(names)))]
-        low, high = GLITCHES.get(kind, (s.fault_min, s.fault_max))
+        cls = kinds.FAULT_CLASSES[names[int(rng.integers(len(names)))]]
+        low, high = cls.soak_window(s)
         length = float(rng.uniform(low, high))
         if t + length + 1.0 > s.duration:  # leave a second to see it and to clear it
             return tuple(out)
-        out.append(kinds.FAULT_CLASSES[kind](start=t, end=t + length, **_parameters(kind, rng)))
+        pma = kinds.PMAS[int(rng.integers(2))]  # drawn for every kind, so each draws in the same order
+        out.append(cls(start=t, end=t + length, **cls.soak_keys(rng, pma)))
         t += length + float(rng.uniform(s.gap_min, s.gap_max))
-
-
-def _parameters(kind: str, rng: np.random.Generator) -> dict[str, Any]:
-    """A fault's own keys: the fault set's values, or drawn around them (module doc)."""
-    pma = ("flexor", "extensor")[int(rng.integers(2))]
-    if kind in ("valve_stuck_open", "valve_stuck_closed"):
-        return {"pma": pma, "valve": ("inlet", "exhaust")[int(rng.integers(2))]}
-    draws = {
-        "valve_lag": lambda: {"pma": pma, "time_constant": float(rng.uniform(0.05, 0.2))},
-        "supply_drop": lambda: {"to_bar": float(rng.uniform(0.5, 1.5)), "ramp": float(rng.uniform(0.0, 0.5))},
-        "pma_leak": lambda: {"pma": pma, "leak_area": float(rng.uniform(1.0e-6, 3.0e-6))},
-        "pma_burst": lambda: {"pma": pma}, "cable_break": lambda: {"pma": pma},
-        "cable_slack": lambda: {"pma": pma, "slack": float(rng.uniform(0.004, 0.008))},
-        "encoder_spike": lambda: {"spike": float(rng.choice((-1.0, 1.0)) * math.radians(rng.uniform(5.0, 20.0)))},
-        "encoder_drift": lambda: {"rate": float(rng.choice((-1.0, 1.0)) * math.radians(rng.uniform(2.0, 10.0)))},
-        "load_cell_saturate": lambda: {"pma": pma, "max_force": float(rng.uniform(100.0, 200.0))},
-        "load_cell_offset": lambda: {"pma": pma, "offset": float(rng.choice((-1.0, 1.0)) * rng.uniform(100.0, 300.0))},
-        "load_cell_nan": lambda: {"pma": pma},
-        "pressure_sensor_fail": lambda: {"pma": pma, "reading": ("nan", "zero")[int(rng.integers(2))]},
-        "controller_late_tick": lambda: {"latency": float(rng.uniform(0.015, 0.05))},
-    }
-    return draws[kind]() if kind in draws else {}
 
 
 def _pulses(rng: np.random.Generator, s: SoakSettings) -> tuple[TorquePulse, ...]:

@@ -176,9 +176,10 @@ def test_every_sensor_fault_is_either_detectable_in_time_or_declared_with_a_reas
     kinds = set(fault_table.sensor_fault_kinds())
     assert {"encoder_freeze", "encoder_dropout", "load_cell_nan", "pressure_sensor_fail"} <= kinds
     fast = set(fault_table.detectable_within_target())
-    assert fast | set(fault_table.SLOW_SENSOR_FAULTS) == kinds and not fast & set(fault_table.SLOW_SENSOR_FAULTS)
-    assert all(len(reason) > 80 for reason in (*fault_table.SLOW_SENSOR_FAULTS.values(),
-                                               *fault_table.UNDETECTABLE_FAULTS.values()))
+    slow = set(fault_table.slow_sensor_faults())
+    assert fast | slow == kinds and not fast & slow
+    assert all(len(reason) > 80 and "{" not in reason for reason in (*fault_table.slow_sensor_faults().values(),
+                                                                     *fault_table.undetectable_faults().values()))
 
 
 def test_the_table_marks_failed_and_unwritten_runs_as_lost(tmp_path):
@@ -279,6 +280,6 @@ def test_fault_set_sensor_faults_detected_within_50_ms(fault_set):
 @pytest.mark.slow
 def test_fault_set_undetected_faults_are_the_declared_ones(fault_set):
     undetected = {scenario.faults[0].kind for scenario, record, log in fault_set[2].values() if not log.events}
-    assert undetected <= set(fault_table.UNDETECTABLE_FAULTS), undetected
+    assert undetected <= set(fault_table.undetectable_faults()), undetected
     report = (fault_set[0] / "REPORT.md").read_text()
     assert all(f"`{kind}` (" in report for kind in undetected)

@@ -1,0 +1,72 @@
+"""The controller faults: a missed or late tick, a raising controller, non-finite duties (applied by :mod:`hurex_mj.sim.faulty`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from hurex_mj.core.fields import Field, declare
+from hurex_mj.plant.faults.base import ControllerFaultKind, Duties
+
+
+class ControllerFault(RuntimeError):
+    """Raised by a controller under a ``controller_raise`` fault."""
+
+
+@dataclass(frozen=True)
+class ControllerMissedTick(ControllerFaultKind):
+    """The controller gives no answer at the ticks while active (the valves hold the last duties)."""
+
+    kind = "controller_missed_tick"
+    precedence = 1
+    soak_glitch = (0.01, 0.05)
+
+    def answer(self, t: float, ask: Callable[[], Duties | None]) -> Duties | None:
+        return None
+
+
+@dataclass(frozen=True)
+class ControllerLateTick(ControllerFaultKind):
+    """The controller answers `latency` s after the tick started (the watchdog sees it late)."""
+
+    latency: float = declare(None, Field("s", 0.0, 1.0, "chosen", low_open=True), "time the answer takes")
+    kind = "controller_late_tick"
+    precedence = 2
+    #: A glitch: longer, a late tick is a dead controller.
+    soak_glitch = (0.01, 0.03)
+
+    def tick_latency(self) -> float:
+        return self.latency
+
+    @classmethod
+    def soak_keys(cls, rng: np.random.Generator, pma: str) -> dict[str, Any]:
+        return {"latency": float(rng.uniform(0.015, 0.05))}
+
+
+@dataclass(frozen=True)
+class ControllerRaise(ControllerFaultKind):
+    """The controller raises an exception at every tick while active."""
+
+    kind = "controller_raise"
+    precedence = 0
+
+    def answer(self, t: float, ask: Callable[[], Duties | None]) -> Duties | None:
+        raise ControllerFault(f"injected controller fault at t = {t:.3f} s")
+
+
+@dataclass(frozen=True)
+class ControllerNonfinite(ControllerFaultKind):
+    """The controller returns NaN duties while active."""
+
+    kind = "controller_nonfinite"
+    precedence = 3
+
+    def answer(self, t: float, ask: Callable[[], Duties | None]) -> Duties | None:
+        ask()  # the controller still runs (its state advances); its answer is lost
+        return math.nan, math.nan
+
+
+__all__ = ["ControllerFault", "ControllerMissedTick", "ControllerLateTick", "ControllerRaise", "ControllerNonfinite"]
