@@ -1,9 +1,11 @@
-"""Closed-loop runner: twin + controller + reference -> time-series log.
+"""Closed-loop runner: twin + controller (or an outside agent) + reference -> time-series log.
 
 At every controller tick (the controller's ``sample_time``): read the sensors, ask the
 controller for two duties, hold them (zero-order hold) for one sample time on the twin.
 The run starts at rest on the reference: the knee at the reference's initial angle with
 the pressures that hold it statically with the requested mean cable tension.
+:class:`ClosedLoop` is the tick itself, for every driver (this runner, the lockstep batch,
+the environments, the soak).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from hurex_mj.controllers.base import Controller, ReferenceSample
-from hurex_mj.core.fields import FieldError, check_number
+from hurex_mj.core.fields import FieldError, InputError, check_number
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, holding_pressures_bar
 from hurex_mj.plant.faults import FaultSchedule
 from hurex_mj.plant.twin import KneeTwin
@@ -82,82 +84,167 @@ def run(twin: KneeTwin, controller: Controller, reference: Reference, duration: 
 
 
 class ClosedLoop:
-    """One closed-loop run, tick by tick: :meth:`decide` (reference, controller, log row) and,
-    after the caller has stepped the twin by :attr:`sample_time`, :meth:`observe` (sensors).
+    """One closed-loop run, tick by tick: the only place the order of a tick is written.
 
-    :func:`run` drives one; :mod:`hurex_mj.sim.batch` drives many in lockstep. Construction
-    resets the twin at rest on the reference and the controller.
+    A tick, from the state the twin is in at the tick's time ``t``:
+
+    1. :meth:`observe` (or :meth:`reset` for the first tick): the sensors are read and the
+       sensor faults applied (:attr:`measurement`), the reference is sampled
+       (:attr:`reference_sample`);
+    2. the answer: in controller mode, :meth:`decide` asks the controller (wrapped with the
+       controller faults); in agent mode (``controller=None``) an outside caller (an
+       environment's agent, an external controller) reads those two and passes its answer to
+       :meth:`act`; nothing else differs;
+    3. :meth:`act`: the supervisor and its watchdog (latency included) turn the answer into
+       duties, the valve faults act on them, the plant faults are written into the twin,
+       the tick's log row is recorded; returns the duties the valves hold;
+    4. the caller steps the twin by :attr:`sample_time` (at once, in physics steps, or in a
+       lockstep batch) and calls :meth:`observe`.
+
+    After the last tick :meth:`finish` logs the final state (:meth:`decide` does it itself).
+    :func:`run` drives one loop; :mod:`hurex_mj.sim.batch` many in lockstep; the environments
+    (:mod:`hurex_mj.sim.env`, :mod:`hurex_mj.sim.gym_env`) one per env in agent mode; the
+    soak (:mod:`hurex_mj.sim.soak`) one without a log, its faults swapped by
+    :meth:`set_faults`. Construction resets (:meth:`reset`).
     """
 
-    def __init__(self, twin: KneeTwin, controller: Controller, reference: Reference, duration: float, *,
+    def __init__(self, twin: KneeTwin, controller: Controller | None, reference: Reference, duration: float, *,
                  initial_mean_force: float | None = None, supervisor: Supervisor | None = None,
-                 faults: FaultSchedule | None = None) -> None:
-        if faults is not None and faults.controller:
-            controller = FaultyController(controller, faults.controller)
-        ts = controller.sample_time
+                 faults: FaultSchedule | None = None, sample_time: float | None = None, log: bool = True) -> None:
+        """`controller` None is agent mode, which needs `sample_time` (s, the agent's period);
+        in controller mode the period is the controller's. ``log=False`` records no rows (a
+        run too long to keep its log: :meth:`run_log` refuses)."""
+        if (controller is None) == (sample_time is None):
+            raise InputError("a ClosedLoop takes a controller (controller mode) or a sample_time (agent mode), "
+                             f"not {'both' if controller is not None else 'neither'}")
+        self.twin, self.inner, self.reference = twin, controller, reference
+        self.supervisor = supervisor
+        self.set_faults(faults)
+        ts = controller.sample_time if controller is not None else float(sample_time)
         twin.params.steps_in(ts, "the controller's period")  # the twin must hold each duty for a whole tick
         n_ticks = int(round(duration / ts))
         if n_ticks < 1:
             raise FieldError("duration", duration, f"[{ts:g}, inf) s",
                              f"duration = {duration!r} s is outside the allowed range [{ts:g}, inf) s")
-        self.twin, self.controller, self.reference = twin, controller, reference
         self.sample_time, self.n_ticks = ts, n_ticks
-        self.supervisor, self.faults = supervisor, faults
-        if faults is not None:
-            faults.reset()
-        if supervisor is not None:
-            supervisor.reset()
-        self._measurement = self._sensed(reset_on_reference(
-            twin, reference, DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force))
-        controller.reset()
-        self._held = (0.0, 0.0)
-        self._log = _Log(n_ticks + 1)
-        self._truth = twin.truth_sample()
-        self._tick = 0
-        self.reference_sample: ReferenceSample | None = None
+        self.initial_mean_force = DEFAULT_MEAN_FORCE_N if initial_mean_force is None else initial_mean_force
+        self._logging = log
+        self.reset()
 
+    def set_faults(self, faults: FaultSchedule | None) -> None:
+        """Swap the fault schedule from the next tick on (not reset: a fresh schedule starts
+        clean); in controller mode the controller is re-wrapped with its controller faults.
+        In agent mode those do not apply: the agent is the controller."""
+        self.faults = faults
+        inner = self.inner
+        self.controller = (FaultyController(inner, faults.controller)
+                           if inner is not None and faults is not None and faults.controller else inner)
+
+    def reset(self, seed: int | None = None) -> None:
+        """The run's start: the faults', the supervisor's and the controller's state cleared,
+        the twin at rest on the reference (:func:`reset_on_reference`, sensor noise seed
+        `seed`, None: the twin's own), the first tick's reading taken, the log emptied."""
+        if self.faults is not None:
+            self.faults.reset()
+        if self.supervisor is not None:
+            self.supervisor.reset()
+        measurement = reset_on_reference(self.twin, self.reference, self.initial_mean_force, seed=seed)
+        if self.controller is not None:
+            self.controller.reset()
+        self._held = self.commanded = (0.0, 0.0)
+        self._log = _Log(self.n_ticks + 1) if self._logging else None
+        self._tick = 0
+        self._read(self.twin.truth_sample(), measurement)
+
+    # ---- the tick ----
     def decide(self) -> tuple | None:
-        """Log this tick and return the duties to hold for the next sample time (None after the last tick)."""
-        truth, k = self._truth, self._tick
-        t = truth[0]
-        ref = self.reference_sample = self.reference.sample(t)
-        last = k == self.n_ticks
+        """Controller mode: ask the controller and :meth:`act` on its answer; returns the duties
+        to hold for the next sample time (None after the last tick, whose state it logs)."""
+        if self._tick == self.n_ticks:
+            self.finish()
+            return None
+        t, measurement, controller = self._truth[0], self._measurement, self.controller
         tic = wallclock.perf_counter()
-        if last:
-            duties = tuple(self.twin.duties)
-        elif self.supervisor is None:
-            duties = self.controller.step(t, self._measurement, ref)
-            if duties is None:  # a missed tick: the valves hold the last duties
-                duties = self._held
+        if self.supervisor is None:  # nothing to hand an exception to: it ends the run
+            answer = controller.step(t, measurement, self.reference_sample)
         else:
             try:
-                answer = self.controller.step(t, self._measurement, ref)
+                answer = controller.step(t, measurement, self.reference_sample)
             except Exception as exc:  # noqa: BLE001 - the watchdog's to handle: an event and a safe state
                 answer = exc
-            duties = self.supervisor.filter(t, self._measurement, answer, getattr(self.controller, "latency", 0.0))
+        return self._apply(answer, getattr(controller, "latency", 0.0), tic)
+
+    def act(self, answer, latency: float = 0.0) -> tuple[float, float]:
+        """This tick's duties for the valves given `answer`, what the controller would have
+        answered: two duties, None for a missed tick (without a supervisor the valves hold the
+        last duties) or the exception it raised (the watchdog's event; without a supervisor
+        it is raised), `latency` s after the reading (the watchdog's late tick)."""
+        if self._tick >= self.n_ticks:
+            raise RuntimeError(f"the run's {self.n_ticks} ticks are done: reset() for another")
+        if self.supervisor is None and isinstance(answer, BaseException):
+            raise answer
+        return self._apply(answer, latency, wallclock.perf_counter())
+
+    def _apply(self, answer, latency: float, tic: float) -> tuple[float, float]:
+        t = self._truth[0]
+        if self.supervisor is None:
+            duties = self._held if answer is None else answer  # a missed tick: the valves hold the last duties
+        else:
+            duties = self.supervisor.filter(t, self._measurement, answer, latency)
         elapsed = wallclock.perf_counter() - tic
-        if self.faults is not None and not last:
+        self.commanded = duties
+        if self.faults is not None:
             duties = self.faults.valve_duties(duties, t, self.sample_time)
             self.faults.apply_plant(self.twin, t)
         self._held = duties
-        self._log.record(k, truth, self.twin.air_used, ref.angle, self._measurement.knee, duties, elapsed)
-        return None if last else duties
+        if self._log is not None:
+            self._log.record(self._tick, self._truth, self.twin.air_used, self.reference_sample.angle,
+                             self._measurement.knee, duties, elapsed)
+        return duties
 
-    def _sensed(self, measurement):
-        return measurement if self.faults is None or not self.faults.sensors else self.faults.measure(measurement)
+    def observe(self) -> None:
+        """Read the sensors and the reference after the twin was stepped by one sample time."""
+        truth = self.twin.truth_sample()
+        self._read(truth, self.twin.measure_sample(truth))
+        self._tick += 1
+
+    def _read(self, truth: tuple, measurement) -> None:
+        self._truth = truth
+        faults = self.faults
+        self._measurement = measurement if faults is None or not faults.sensors else faults.measure(measurement)
+        self.reference_sample = self.reference.sample(truth[0])
+
+    def finish(self) -> None:
+        """Log the final state (the run's last row, with the duties the valves hold now)."""
+        if self._log is not None:
+            self._log.record(self._tick, self._truth, self.twin.air_used, self.reference_sample.angle,
+                             self._measurement.knee, tuple(self.twin.duties), 0.0)
+
+    # ---- what a driver reads ----
+    @property
+    def measurement(self):
+        """The reading of this tick, the sensor faults applied: what the controller or agent acts on."""
+        return self._measurement
+
+    @property
+    def time(self) -> float:
+        """This tick's time, s."""
+        return self._truth[0]
+
+    @property
+    def tick(self) -> int:
+        """This tick's index (0 after a reset; :attr:`n_ticks` once every tick has run)."""
+        return self._tick
 
     @property
     def events(self) -> list:
         """The supervisor's events so far (empty without a supervisor)."""
         return [] if self.supervisor is None else list(self.supervisor.events)
 
-    def observe(self) -> None:
-        """Read the sensors after the twin was stepped by one sample time."""
-        self._truth = truth = self.twin.truth_sample()
-        self._measurement = self._sensed(self.twin.measure_sample(truth))
-        self._tick += 1
-
     def run_log(self) -> RunLog:
+        """The rows logged so far (every tick and the final state once the run is done)."""
+        if self._log is None:
+            raise RuntimeError("this ClosedLoop was made with log=False: it keeps no log")
         log = self._log.run_log()
         if self.supervisor is None:
             return log
@@ -171,15 +258,18 @@ class _Log:
     def __init__(self, rows: int) -> None:
         self.scalars = np.empty((rows, 8))  # time, reference, knee, knee measured, knee velocity, hip, air, tick s
         self.pairs = np.empty((rows, 6))  # pressures bar (2), cable forces N (2), duties (2)
+        self.rows = 0
 
     def record(self, k: int, truth: tuple, air_used: float, reference: float, knee_measured: float, duties,
                elapsed: float) -> None:
         t, knee, knee_velocity, hip, f0, f1, p0, p1 = truth
         self.scalars[k] = (t, reference, knee, knee_measured, knee_velocity, hip, air_used, elapsed)
         self.pairs[k] = (p0, p1, f0, f1, clip_duty(float(duties[0])), clip_duty(float(duties[1])))
+        self.rows = k + 1
 
     def run_log(self) -> RunLog:
-        s, pairs = self.scalars, self.pairs
+        n = self.rows
+        s, pairs = self.scalars[:n], self.pairs[:n]
         return RunLog(time=s[:, 0].copy(), reference=s[:, 1].copy(), knee=s[:, 2].copy(),
                       knee_measured=s[:, 3].copy(), knee_velocity=s[:, 4].copy(), hip=s[:, 5].copy(),
                       pressures_bar=pairs[:, 0:2].copy(), cable_forces=pairs[:, 2:4].copy(),
