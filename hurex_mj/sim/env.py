@@ -25,8 +25,9 @@ Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never gr
 | `safety_cause` | (1,) | index in :data:`hurex_mj.sim.env_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none |
 
 The readings include the scenario's sensor faults; its plant and valve faults act on the
-twin; its controller faults do not apply (the agent is the controller). The order of a
-tick is :mod:`hurex_mj.sim.env_safety`'s, that of a run of the scenario.
+twin; its controller faults do not apply (the agent is the controller). The env drives a
+:class:`hurex_mj.sim.runner.ClosedLoop` in agent mode (:mod:`hurex_mj.sim.env_safety`): a
+tick in the order of a run of the scenario; ``env.loop.run_log()`` is the episode's RunLog.
 
 Reward per step: ``1 / (1 + (e / 1 deg)^2)`` with e the TRUE knee tracking error after
 the step (1 on the reference, 0.5 at 1 deg off). Discount 1. The episode lasts the
@@ -59,8 +60,7 @@ from dm_env import specs
 from hurex_mj.core.fields import InputError
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
-from hurex_mj.sim.env_safety import SafetyLayer, check_safety_flag
-from hurex_mj.sim.runner import reset_on_reference
+from hurex_mj.sim.env_safety import SafetyView, agent_loop, check_safety_flag
 
 #: Tracking error at which the reward halves, rad (1 degree).
 REWARD_SCALE_RAD = math.radians(1.0)
@@ -77,44 +77,48 @@ class KneeEnv(dm_env.Environment):
         self.twin = setup.twin
         self.reference = setup.reference
         self.duration = setup.duration
-        self._initial_mean_force = setup.initial_mean_force
         dt = self.twin.params.timestep
         steps = round(control_timestep / dt)
         if steps < 1 or abs(steps * dt - control_timestep) > 1e-9:
             raise InputError(f"control_timestep = {control_timestep!r} s must be a whole number (>= 1) of "
                              f"timesteps of {dt:g} s")
         self.control_timestep = control_timestep
-        self.safety = SafetyLayer(setup, control_timestep, enabled=safety)
-        #: The last sensor reading (sensor faults applied): what the observation shows.
-        self.measurement = None
         self._n_steps = int(round(self.duration / control_timestep))
-        self._step_index = 0
+        if self._n_steps < 1:
+            raise InputError(f"duration = {self.duration!r} s is shorter than one control_timestep "
+                             f"of {control_timestep:g} s")
+        #: The closed loop the env drives (agent mode); ``loop.run_log()`` is the episode's log so far.
+        self.loop = agent_loop(setup, control_timestep, safety)
+        self.safety = SafetyView(self.loop.supervisor)
         self._needs_reset = True
 
+    @property
+    def measurement(self):
+        """The last sensor reading (sensor faults applied): what the observation shows."""
+        return self.loop.measurement
+
     def reset(self) -> dm_env.TimeStep:
-        measurement = reset_on_reference(self.twin, self.reference, self._initial_mean_force)
-        self.measurement = self.safety.reset(measurement)
-        self._step_index = 0
+        self.loop.reset()
         self._needs_reset = False
-        return dm_env.restart(self._observation(self.measurement))
+        return dm_env.restart(self._observation())
 
     def step(self, action) -> dm_env.TimeStep:
         if self._needs_reset:
             return self.reset()
         duties = _duties(action)
-        duties = self.safety.duties(self.twin.time, self.measurement, (float(duties[0]), float(duties[1])))
-        self.twin.step(duties, self.control_timestep)
-        self._step_index += 1
-        measurement = self.measurement = self.safety.sense(self.twin.measure())
-        error = self.twin.knee - self.reference.sample(self.twin.time).angle
+        loop = self.loop
+        self.twin.step(loop.act((float(duties[0]), float(duties[1]))), self.control_timestep)
+        loop.observe()
+        error = self.twin.knee - loop.reference_sample.angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
-        if self._step_index >= self._n_steps or self.safety.tripped:
+        if loop.tick >= self._n_steps or self.safety.tripped:
             self._needs_reset = True
-            return dm_env.termination(reward, self._observation(measurement))
-        return dm_env.transition(reward, self._observation(measurement))
+            loop.finish()
+            return dm_env.termination(reward, self._observation())
+        return dm_env.transition(reward, self._observation())
 
-    def _observation(self, measurement) -> OrderedDict:
-        ref = self.reference.sample(measurement.time)
+    def _observation(self) -> OrderedDict:
+        measurement, ref = self.loop.measurement, self.loop.reference_sample  # the reference at the reading's time
         tripped, cause = self.safety.observation()
         return OrderedDict(
             knee=np.array([measurement.knee]), knee_velocity=np.array([measurement.knee_velocity]),

@@ -69,7 +69,9 @@ True with ``error`` (the exception's message) and ``time`` (s). A further ``step
 
 **Safety supervisor.** On by default, configured by the scenario's ``[safety]`` table
 (``safety=False``, or ``[safety] enabled = false``, for a bare agent); it stands between
-the action and the valves (:mod:`hurex_mj.sim.env_safety`). The step at which it latches
+the action and the valves (:mod:`hurex_mj.sim.env_safety`: the env drives the tick of
+:class:`hurex_mj.sim.runner.ClosedLoop` in agent mode; ``env.loop.run_log()`` is the
+episode's RunLog, every tick with the final state once the episode has ended). The step at which it latches
 a safe state returns ``terminated=True`` with that step's reward, ``safety_tripped`` = 1
 in the observation, and info ``safety_tripped`` True, ``safety_cause`` (the cause's name)
 and ``safety_events`` (every event logged: time_s, cause, values, reaction). Terminated,
@@ -108,8 +110,7 @@ from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 from hurex_mj.sim.env import REWARD_SCALE_RAD
-from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyLayer, check_safety_flag
-from hurex_mj.sim.runner import reset_on_reference
+from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyView, agent_loop, check_safety_flag
 
 #: The id :func:`register_envs` registers.
 ENV_ID = "hurex_mj/Knee-v0"
@@ -140,19 +141,23 @@ class KneeGymEnv(gymnasium.Env):
         self.initial_mean_force = setup.initial_mean_force
         self.twin.params.steps_in(control_timestep, "control_timestep")  # the twin holds each action whole ticks
         self.control_timestep = float(control_timestep)
-        self.safety = SafetyLayer(setup, self.control_timestep, enabled=safety)
-        #: The last sensor reading (sensor faults applied): what the observation shows.
-        self.measurement = None
         self.n_steps = int(round(self.duration / self.control_timestep))
         if self.n_steps < 1:
             raise InputError(f"duration = {self.duration!r} s is shorter than one control_timestep "
                              f"of {self.control_timestep:g} s")
+        #: The closed loop the env drives (agent mode); ``loop.run_log()`` is the episode's log so far.
+        self.loop = agent_loop(setup, self.control_timestep, safety)
+        self.safety = SafetyView(self.loop.supervisor)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float64)
         low, high = observation_bounds(self.twin)
         self.observation_space = spaces.Box(low, high, (len(OBSERVATION_NAMES),), np.float64)
-        self._step_index = 0
         self._running = False
         self._last_observation: np.ndarray | None = None
+
+    @property
+    def measurement(self):
+        """The last sensor reading (sensor faults applied): what the observation shows."""
+        return self.loop.measurement
 
     # ---- the Gymnasium API ----
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -161,11 +166,9 @@ class KneeGymEnv(gymnasium.Env):
         if options:
             raise InputError(f"options = {options!r}: KneeGymEnv.reset takes no options")
         twin_seed = seed if seed is not None else int(self.np_random.integers(_SEED_RANGE))
-        measurement = reset_on_reference(self.twin, self.reference, self.initial_mean_force, seed=twin_seed)
-        self.measurement = self.safety.reset(measurement)
-        self._step_index = 0
+        self.loop.reset(seed=twin_seed)
         self._running = True
-        self._last_observation = self._observation(self.measurement)
+        self._last_observation = self._observation()
         return self._last_observation.copy(), {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -190,8 +193,8 @@ class KneeGymEnv(gymnasium.Env):
         return float(values[0]), float(values[1])
 
     def supervised(self, duties: tuple[float, float]) -> tuple[float, float]:
-        """The duties the valves get for the agent's `duties` (supervisor, valve and plant faults)."""
-        return self.safety.duties(self.twin.time, self.measurement, duties)
+        """The duties the valves get for the agent's `duties` (the loop's tick: supervisor, valve and plant faults)."""
+        return self.loop.act(duties)
 
     def require_running(self) -> None:
         """RuntimeError unless an episode is under way (reset() called, no end since)."""
@@ -200,16 +203,16 @@ class KneeGymEnv(gymnasium.Env):
 
     def step_outcome(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """(observation, reward, terminated, truncated, info) after the twin took one action."""
-        self._step_index += 1
-        twin = self.twin
-        ref = self.reference.sample(twin.time)  # a measurement is stamped with the time it is taken
-        self.measurement = self.safety.sense(twin.measure())
-        observation = self._observation(self.measurement, ref)
-        error = twin.knee - ref.angle
+        loop = self.loop
+        loop.observe()
+        observation = self._observation()
+        error = self.twin.knee - loop.reference_sample.angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
         terminated = self.safety.tripped
-        truncated = not terminated and self._step_index >= self.n_steps
+        truncated = not terminated and loop.tick >= self.n_steps
         self._running = not (terminated or truncated)
+        if not self._running:
+            loop.finish()
         self._last_observation = observation
         info = {"tracking_error_rad": error, "physically_impossible": False, **self._safety_info()}
         return observation.copy(), reward, terminated, truncated, info
@@ -223,16 +226,14 @@ class KneeGymEnv(gymnasium.Env):
 
     def impossible_outcome(self, exc: PhysicallyImpossibleState) -> tuple[np.ndarray, float, bool, bool, dict]:
         """The step's result when the twin left the physically possible states (module doc)."""
-        self._step_index += 1
         self._running = False
         return self._last_observation.copy(), 0.0, True, False, {
             "physically_impossible": True, "error": str(exc), "time": float(exc.time if exc.time is not None
                                                                             else self.twin.time)}
 
-    def _observation(self, measurement, ref=None) -> np.ndarray:
-        """The 13 observations: `measurement`, the reference sample at its time (`ref`, if taken), the supervisor's state."""
-        if ref is None:
-            ref = self.reference.sample(measurement.time)
+    def _observation(self) -> np.ndarray:
+        """The 13 observations: the loop's reading, the reference sample at its time, the supervisor's state."""
+        measurement, ref = self.loop.measurement, self.loop.reference_sample
         forces, pressures = measurement.cable_forces, measurement.pressures_bar
         tripped, cause = self.safety.observation()
         return np.array((measurement.knee, measurement.knee_velocity, measurement.hip, forces[0], forces[1],
