@@ -39,8 +39,7 @@ from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.plant.faults import FaultSchedule, describe
 from hurex_mj.plant.layout import U_CABLE_SLACK
 from hurex_mj.sim.build import build
-from hurex_mj.sim.faulty import FaultyController
-from hurex_mj.sim.runner import reset_on_reference
+from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.scenario import Scenario, load_scenario
 from hurex_mj.sim.soak_plan import UNDETECTABLE, Plan, SoakSettings, make_plan
 
@@ -217,44 +216,67 @@ def run_soak(settings: SoakSettings = SoakSettings(), scenario: str = "gait_pati
                       tuple(loop.records), tuple(loop.outside), len(plan.loads))
 
 
+class _Reengaging:
+    """The soak's reference: the gait, blended from the held knee angle for ``length`` s
+    after an operator's reset (:func:`blended`, module doc)."""
+
+    def __init__(self, reference: Any, length: float) -> None:
+        self.reference, self.length = reference, length
+        self._resume: tuple[float, float] | None = None  # (time s, held knee rad) of the last reset
+
+    def resume(self, t: float, held: float) -> None:
+        self._resume = (t, held)
+
+    def sample(self, t: float) -> Any:
+        ref = self.reference.sample(t)
+        if self._resume is not None:
+            start, held = self._resume
+            if t - start < self.length:
+                ref = blended(ref, (t - start) / self.length, self.length, held)
+            else:
+                self._resume = None
+        return ref
+
+
 class _Soak:
-    """The soak's closed loop: the tick of :class:`hurex_mj.sim.runner.ClosedLoop`, with the
-    faults swapped in and out and nothing logged per tick (a log would grow for an hour)."""
+    """The soak's run: a :class:`hurex_mj.sim.runner.ClosedLoop` without a log (a log would
+    grow for an hour), stepped one physics step at a time for the air balance, its fault
+    schedule swapped as each fault is armed and cleared."""
 
     def __init__(self, scenario: Scenario, controller: str, settings: SoakSettings, plan: Plan) -> None:
         setup = build(scenario, controller, duration=settings.duration, backend="native")
         if setup.supervisor is None:
             raise InputError(f"scenario {scenario.name}: the soak needs the safety supervisor ([safety] enabled = true)")
-        self.twin, self.inner, self.reference = setup.twin, setup.controller, setup.reference
+        self.twin, self.inner = setup.twin, setup.controller
+        self.reference = _Reengaging(setup.reference, settings.reengage)
         self.supervisor, self.settings, self.plan = setup.supervisor, settings, plan
         self.supply = scenario.plant.supply_pressure_bar * PA_PER_BAR
-        self.dt, self.n_ticks = self.inner.sample_time, int(round(settings.duration / self.inner.sample_time))
-        self.measurement = reset_on_reference(self.twin, self.reference, setup.initial_mean_force)
-        self.inner.reset()
-        self.supervisor.reset()
+        self.loop = ClosedLoop(self.twin, self.inner, self.reference, settings.duration,
+                               initial_mean_force=setup.initial_mean_force, supervisor=self.supervisor, log=False)
+        self.dt, self.n_ticks = self.loop.sample_time, self.loop.n_ticks
         self.balance: list[tuple[float, float, float]] = []
         self.memory: list[tuple[float, int, int]] = []
         self.records: list[FaultRecord] = []
         self.outside: list[dict] = []
         self._pending = list(plan.faults)
-        self._fault = self._schedule = None
-        self._controller = self.inner
-        self._resume: tuple[float, float] | None = None
-        self._asked = 0.0  # (time s, held knee rad) of the last reset
+        self._fault = None
+        self._asked = 0.0
 
     def run(self, progress: Callable[[float], None] | None) -> None:
-        twin, n_steps = self.twin, self.twin.params.steps_in(self.dt, "the controller's period")
+        twin, loop, n_steps = self.twin, self.loop, self.twin.params.steps_in(self.dt, "the controller's period")
         balance = AirBalance(twin)
         checkpoints = sorted({round(f * self.n_ticks) for f in BALANCE_AT + MEMORY_AT})
         with twin.callbacks():
             for k in range(1, self.n_ticks + 1):
-                duties = self._decide(twin.time)
+                t = loop.time
+                duties = loop.decide()
+                self._account(t, loop.commanded)
                 balance.before_tick()
                 for _ in range(n_steps):
                     twin.step(duties, self.twin.params.timestep)
                     balance.after_step()
                 self._update_faults(twin.time)  # before the reading: a sensor fault acts on it
-                self.measurement = self._sensed(twin.measure())
+                loop.observe()
                 if k in checkpoints:
                     self._checkpoint(k, balance)
                     if progress is not None:
@@ -268,36 +290,17 @@ class _Soak:
         if self._pending and t >= self._pending[0].start:
             self._arm(self._pending.pop(0))
 
-    def _decide(self, t: float) -> tuple[float, float]:
-        ref = self.reference.sample(t)
-        if self._resume is not None:
-            start, held = self._resume
-            if t - start < self.settings.reengage:
-                ref = blended(ref, (t - start) / self.settings.reengage, self.settings.reengage, held)
-            else:
-                self._resume = None
-        try:
-            answer = self._controller.step(t, self.measurement, ref)
-        except Exception as exc:  # noqa: BLE001 - the watchdog's to handle, as in ClosedLoop
-            answer = exc
-        duties = self.supervisor.filter(t, self.measurement, answer, getattr(self._controller, "latency", 0.0))
+    def _account(self, t: float, duties: tuple[float, float]) -> None:
+        """A stuck-closed valve: add the opening the supervisor passed to it at the tick from `t` s."""
         fault = self._fault
         if fault is not None and fault.kind == "valve_stuck_closed" and fault.active(t):
             u = duties[fault.pma_index()]
             self._asked += max(0.0, u if fault.valve == "inlet" else -u) * self.dt
-        if self._schedule is not None:
-            duties = self._schedule.valve_duties(duties, t, self.dt)
-            self._schedule.apply_plant(self.twin, t)
-        return duties
-
-    def _sensed(self, measurement: Any) -> Any:
-        schedule = self._schedule
-        return measurement if schedule is None or not schedule.sensors else schedule.measure(measurement)
 
     def _arm(self, fault: Any) -> None:
-        self._fault, self._schedule = fault, FaultSchedule((fault,), self.supply)
+        self._fault = fault
+        self.loop.set_faults(FaultSchedule((fault,), self.supply))  # a controller fault wraps the controller
         self._asked = 0.0
-        self._controller = FaultyController(self.inner, (fault,)) if fault.where == "controller" else self.inner
         if self.supervisor.events:  # events since the last reset belong to no fault
             self._collect(outside=True)  # (no reset otherwise: its history sees a jump at the first tick)
 
@@ -310,11 +313,11 @@ class _Soak:
         self.records.append(FaultRecord(describe(fault), fault.kind, fault.start, fault.end,
                                         fault.kind not in UNDETECTABLE, tuple(self._collect(outside=False)),
                                         self._asked if fault.kind == "valve_stuck_closed" else math.nan))
-        self._schedule.apply_plant(self.twin, t)  # inactive now: every word back to 0
-        self._fault = self._schedule = None
-        self._controller = self.inner
+        self.loop.faults.apply_plant(self.twin, t)  # inactive now: every word back to 0
+        self._fault = None
+        self.loop.set_faults(None)
         self.inner.reset()
-        self._resume = (t, self.twin.knee)
+        self.reference.resume(t, self.twin.knee)
 
     def _collect(self, outside: bool) -> list[dict]:
         events = [e.as_dict() for e in self.supervisor.events]
