@@ -1,6 +1,11 @@
 """The environments with the safety supervisor in place: a fault trips it at the tick a run of
 the scenario logs it, the agent sees it (observation, termination, info), a fault-free
-episode never does, and the vector env still equals the single envs."""
+episode never does, and the vector env still equals the single envs.
+
+Every driver runs the one tick (:class:`hurex_mj.sim.runner.ClosedLoop`): an env whose agent
+is the scenario's controller, run() and the lockstep batch give the same log, row for row,
+and the same events.
+"""
 
 import dataclasses
 
@@ -11,9 +16,12 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.sim import env as dm_knee_env
+from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build, run_scenario
 from hurex_mj.sim.env_safety import NO_CAUSE, SAFETY_CAUSES
 from hurex_mj.sim.gym_env import OBSERVATION_NAMES, KneeGymEnv
+from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.supervisor import CAUSES
 from hurex_mj.sim.vector_env import KneeVectorEnv
@@ -21,6 +29,8 @@ from hurex_mj.sim.vector_env import KneeVectorEnv
 pytestmark = pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 FAULT_AT = 0.5  # s: the shipped fault set's faults start at 12 s; moved earlier for short episodes
 TRIPPED, CAUSE = OBSERVATION_NAMES.index("safety_tripped"), OBSERVATION_NAMES.index("safety_cause")
+STATE = ("time", "reference", "knee", "knee_measured", "knee_velocity", "hip", "pressures_bar", "cable_forces",
+         "air_used")  # a log row's state; "duties" is what was decided there, "compute_time" wall time
 
 
 def _early(name: str, start: float = FAULT_AT):
@@ -36,6 +46,24 @@ def _controller_as_agent(scenario):
     setup = build(scenario, scenario.run.controllers[0])
     setup.controller.reset()
     return setup.controller
+
+
+def _assert_one_tick(scenario, duration, episode: RunLog, steps: int):
+    """`episode`, the log of an env episode of `steps` steps whose agent was the scenario's
+    controller, is the log run() and the lockstep batch give for the scenario: its rows
+    decided, then its final state (whose duties are those held, where run() decides again)."""
+    alone = run_scenario(scenario, scenario.run.controllers[0], duration=duration)
+    setup = build(scenario, scenario.run.controllers[0], duration=duration)
+    together, = run_lockstep([LoopSpec(setup.twin, setup.controller, setup.reference, setup.duration,
+                                       setup.initial_mean_force, setup.supervisor, setup.faults)])
+    for name in STATE + ("duties",):
+        assert np.array_equal(getattr(together, name), getattr(alone, name), equal_nan=True), name
+    assert together.events == alone.events and together.supervised and alone.supervised
+    assert len(episode.time) == steps + 1 and episode.supervised
+    for name in STATE:
+        assert np.array_equal(getattr(episode, name), getattr(alone, name)[:steps + 1], equal_nan=True), name
+    assert np.array_equal(episode.duties[:steps], alone.duties[:steps])
+    assert list(episode.events) == [e for e in alone.events if e["time_s"] <= episode.time[steps - 1]]
 
 
 def _gym_episode(env, controller, seed):
@@ -67,6 +95,7 @@ def test_a_fault_trips_the_env_at_the_tick_the_supervisor_of_a_run_logs_it(name)
     assert obs[TRIPPED] == 1.0 and SAFETY_CAUSES[int(obs[CAUSE])] == first["cause"] == info["safety_cause"]
     assert info["safety_tripped"] and info["safety_events"][0] == first
     assert [e for e in run_events if e["time_s"] == t] == list(info["safety_events"])  # the same tick, the same log
+    _assert_one_tick(scenario, duration, env.loop.run_log(), len(steps))
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(2))
     obs, _ = env.reset(seed=0)  # a new episode: the latch and the faults' state are cleared
@@ -85,6 +114,7 @@ def test_the_dm_env_task_terminates_with_discount_zero_at_the_same_tick():
     assert t == first["time_s"] and step.discount == 0.0 and step.reward > 0.0
     assert step.observation["safety_tripped"][0] == 1.0
     assert SAFETY_CAUSES[int(step.observation["safety_cause"][0])] == first["cause"] == env.events[0]["cause"]
+    _assert_one_tick(scenario, duration, env.loop.run_log(), env.loop.tick)
     assert env.step(np.zeros(2)).first()  # the next step starts a new episode
     assert env.events == []
 
@@ -97,6 +127,7 @@ def test_a_fault_free_episode_never_trips(name):
     assert len(steps) == env.n_steps and steps[-1][4] and not steps[-1][3]  # truncated at the time limit
     assert all(s[1][TRIPPED] == 0.0 and s[1][CAUSE] == NO_CAUSE and not s[5]["safety_tripped"] for s in steps)
     assert env.safety.supervisor is not None and env.safety.events == []
+    _assert_one_tick(scenario, 6.0, env.loop.run_log(), len(steps))
 
 
 def test_disabling_the_supervisor_leaves_the_fault_and_no_event():
@@ -145,3 +176,34 @@ def test_vector_env_equals_single_envs_through_trips_and_autoresets():
         tripped |= x[2]
     assert tripped.tolist() == [True, False, True]
     vec.close()
+
+
+@pytest.mark.parametrize("answer, cause", [(None, "controller_missed_tick"), (RuntimeError("lost"), "controller_exception"),
+                                           ((0.1, 0.1), "controller_late_tick")])
+def test_an_outside_callers_answer_meets_the_watchdog_as_a_controllers_would(answer, cause):
+    """Agent mode, as an external controller drives it: a missing, failed or late answer is
+    the watchdog's event; without a supervisor a missing one holds the last duties."""
+    scenario = load_scenario("nominal_sine")
+    setup = build(scenario, scenario.run.controllers[0], duration=0.05)
+    loop = ClosedLoop(setup.twin, None, setup.reference, setup.duration, initial_mean_force=setup.initial_mean_force,
+                      supervisor=setup.supervisor, sample_time=0.01)
+    with setup.twin.callbacks():
+        for _ in range(2):
+            setup.twin.step(loop.act((0.2, -0.1)), loop.sample_time)
+            loop.observe()
+        late = 2.0 * scenario.safety.latency_limit if cause == "controller_late_tick" else 0.0
+        loop.act(answer, latency=late)
+    assert [e.cause for e in loop.events] == [cause] and loop.events[0].as_dict()["time_s"] == pytest.approx(0.02)
+    bare = ClosedLoop(setup.twin, None, setup.reference, setup.duration, sample_time=0.01)
+    assert bare.act((0.3, -0.2)) == (0.3, -0.2)
+    setup.twin.step((0.3, -0.2), 0.01)
+    bare.observe()
+    assert bare.act(None) == (0.3, -0.2)  # a missed tick: the valves hold the last duties
+    with pytest.raises(RuntimeError, match="lost"):
+        bare.act(RuntimeError("lost"))
+    with pytest.raises(InputError, match="neither"):
+        ClosedLoop(setup.twin, None, setup.reference, 1.0)
+    quiet = ClosedLoop(setup.twin, setup.controller, setup.reference, 0.02, log=False)
+    assert quiet.decide() is not None
+    with pytest.raises(RuntimeError, match="log=False"):
+        quiet.run_log()
