@@ -33,7 +33,7 @@ class RunLog:
     | cable_forces | (n, 2) | N, true |
     | duties | (n, 2) | - , applied from this tick on (last row repeats) |
     | air_used | (n,) | kg drawn from the supply since the start |
-    | compute_time | (n,) | s of wall time the controller took at this tick |
+    | compute_time | (n,) | s of wall time the controller (in agent mode the supervisor alone) took at this tick; 0 on the final row |
     """
 
     time: np.ndarray
