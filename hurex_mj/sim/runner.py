@@ -132,9 +132,11 @@ class ClosedLoop:
         self.reset()
 
     def set_faults(self, faults: FaultSchedule | None) -> None:
-        """Swap the fault schedule from the next tick on (not reset: a fresh schedule starts
-        clean); in controller mode the controller is re-wrapped with its controller faults.
-        In agent mode those do not apply: the agent is the controller."""
+        """Swap the fault schedule (not reset: a fresh schedule starts clean): it reads the
+        sensors from the next :meth:`observe` on (so, swapped between the step and the
+        reading, a sensor fault acts on that reading) and acts from the next :meth:`act`. In
+        controller mode the controller is re-wrapped with its controller faults; in agent
+        mode those do not apply: the agent is the controller."""
         self.faults = faults
         inner = self.inner
         self.controller = (FaultyController(inner, faults.controller)
