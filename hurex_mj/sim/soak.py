@@ -36,12 +36,12 @@ from typing import Any, Callable
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR
 from hurex_mj.physics import pneumatic_kernel as kernel
-from hurex_mj.plant.faults import FaultSchedule, describe
+from hurex_mj.plant.faults import FaultSchedule, ValveStuckClosed, describe
 from hurex_mj.plant.layout import U_CABLE_SLACK
 from hurex_mj.sim.build import build
 from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.scenario import Scenario, load_scenario
-from hurex_mj.sim.soak_plan import UNDETECTABLE, Plan, SoakSettings, make_plan
+from hurex_mj.sim.soak_plan import Plan, SoakSettings, make_plan
 
 #: Fractions of the run at which the air balance and the memory are read.
 BALANCE_AT = (0.25, 0.5, 0.75, 1.0)
@@ -293,9 +293,8 @@ class _Soak:
     def _account(self, t: float, duties: tuple[float, float]) -> None:
         """A stuck-closed valve: add the opening the supervisor passed to it at the tick from `t` s."""
         fault = self._fault
-        if fault is not None and fault.kind == "valve_stuck_closed" and fault.active(t):
-            u = duties[fault.pma_index()]
-            self._asked += max(0.0, u if fault.valve == "inlet" else -u) * self.dt
+        if isinstance(fault, ValveStuckClosed) and fault.active(t):
+            self._asked += fault.refused_duty(duties) * self.dt
 
     def _arm(self, fault: Any) -> None:
         self._fault = fault
@@ -311,8 +310,8 @@ class _Soak:
             self._collect(outside=True)
             return
         self.records.append(FaultRecord(describe(fault), fault.kind, fault.start, fault.end,
-                                        fault.kind not in UNDETECTABLE, tuple(self._collect(outside=False)),
-                                        self._asked if fault.kind == "valve_stuck_closed" else math.nan))
+                                        fault.detection != "never", tuple(self._collect(outside=False)),
+                                        self._asked if isinstance(fault, ValveStuckClosed) else math.nan))
         self.loop.faults.apply_plant(self.twin, t)  # inactive now: every word back to 0
         self._fault = None
         self.loop.set_faults(None)

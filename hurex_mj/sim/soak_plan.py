@@ -15,9 +15,9 @@ torque for tens of seconds, as a patient who starts to push or resist).
 | glitches: encoder spike, late controller tick, missed ticks | 10-50 ms | what the fault set injects; longer, a spike is an offset and a late tick a dead controller |
 | every other kind | `fault_min_s` to `fault_max_s` | long enough for the slowest detection of the fault set (about 1 s) |
 
-:data:`UNDETECTABLE` lists the kinds the supervisor is not expected to see (their
-``detection = "never"``, the fault set's finding: a 200 ms valve lag loses nothing and
-raises nothing).
+A kind whose ``detection`` is ``"never"`` is not expected to be seen by the supervisor
+(the fault set's finding: a 200 ms valve lag loses nothing and raises nothing); the soak
+reads that from the kind itself.
 """
 
 from __future__ import annotations
@@ -32,9 +32,6 @@ from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.plant import faults as kinds
 from hurex_mj.plant.disturbances import ConstantTorque, TorquePulse
 
-#: Kinds the supervisor is not expected to detect (each kind's ``detection``; docs/faults.md: a
-#: 200 ms lag is harmless and unseen).
-UNDETECTABLE = kinds.kinds_detected("never")
 #: Kinds injected as short glitches, and their window, s (each kind's ``soak_glitch``).
 GLITCHES = {kind: cls.soak_glitch for kind, cls in kinds.FAULT_CLASSES.items() if cls.soak_glitch}
 
@@ -113,4 +110,4 @@ def _tone_changes(rng: np.random.Generator, s: SoakSettings) -> tuple[ConstantTo
                                 stop=float(t + rng.uniform(10.0, 60.0))) for t in starts)
 
 
-__all__ = ["SoakSettings", "Plan", "make_plan", "UNDETECTABLE", "GLITCHES"]
+__all__ = ["SoakSettings", "Plan", "make_plan", "GLITCHES"]
