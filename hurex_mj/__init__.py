@@ -30,7 +30,7 @@ _LAZY = {
     "Measurement": "hurex_mj.plant.sensors",
 }
 #: Public modules reachable as attributes (``from hurex_mj import pma``).
-_MODULES = {"pma": "hurex_mj.physics.pma", "env": "hurex_mj.sim.env"}
+_MODULES = {"pma": "hurex_mj.physics.pma", "env": "hurex_mj.envs.dm_env"}
 
 __all__ = sorted(_LAZY) + sorted(_MODULES) + ["__version__"]
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hurex_mj.bench.speed import format_table, run_all
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.core.fields import Field
 from hurex_mj.core.files import writable_file, write_json
 from hurex_mj.core.units import LONGEST_RUN_S
-from hurex_mj.sim.bench import format_table, run_all
 
 SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds per stepping case and per batch run", low_open=True)
 LOOP_SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds of the closed-loop case", low_open=True)

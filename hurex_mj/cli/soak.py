@@ -8,11 +8,11 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hurex_mj.bench.soak import run_soak
+from hurex_mj.bench.soak_plan import SoakSettings
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.core.fields import declared
 from hurex_mj.core.files import writable_file, write_json
-from hurex_mj.sim.soak import run_soak
-from hurex_mj.sim.soak_plan import SoakSettings
 
 SPECS = declared(SoakSettings)
 

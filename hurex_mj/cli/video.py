@@ -16,7 +16,6 @@ from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.schema import DURATION
-from hurex_mj.video.bench import benchmark_render, benchmark_text
 from hurex_mj.video.options import (
     DEFAULT_CAMERA,
     DEFAULT_FPS,
@@ -27,6 +26,7 @@ from hurex_mj.video.options import (
     parse_size,
 )
 from hurex_mj.video.recorder import record_scenario
+from hurex_mj.video.render_speed import benchmark_render, benchmark_text
 from hurex_mj.video.scene import QUALITIES, gl_available
 
 PROG = "hurex-mj video"

@@ -1,7 +1,7 @@
 """The supervisor on fault-free runs (false alarms) and the per-fault figures of the fault set.
 
 :func:`false_alarms` runs shipped fault-free scenarios over many sensor-noise seeds with
-realistic sensors, in lockstep (:func:`hurex_mj.sim.batch.run_lockstep`), and returns every
+realistic sensors, in lockstep (:func:`hurex_mj.sim.lockstep.run_lockstep`), and returns every
 supervisor event. :func:`fault_figures` measures one fault run's log for the REPORT.md row
 (:mod:`hurex_mj.analysis.fault_table` renders it and judges the targets): time from the
 fault to its detection and to the safe state, peak pressure, knee range, peak knee speed
@@ -19,8 +19,8 @@ import numpy as np
 
 from hurex_mj.plant.faults import describe
 from hurex_mj.plant.sensors import SensorSpec
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.scenario import Scenario, load_scenario
 from hurex_mj.sim.supervisor import SafetySettings
 

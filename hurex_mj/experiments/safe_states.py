@@ -20,8 +20,8 @@ import numpy as np
 
 from hurex_mj.experiments.fault_checks import fault_figures
 from hurex_mj.experiments.sets import set_scenarios
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.scenario import Scenario, load_scenario
 from hurex_mj.sim.supervisor import SAFE_STATES
 

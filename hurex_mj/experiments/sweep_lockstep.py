@@ -3,7 +3,7 @@
 :func:`run_lockstep_group` is a :data:`~hurex_mj.experiments.sweep_backends.GroupRunner`:
 it builds every task's twin, controller and reference, runs those that can share a batch
 (native backend, compiled hip and loads, the same controller period) through
-:func:`hurex_mj.sim.batch.run_lockstep`, and the others one by one
+:func:`hurex_mj.sim.lockstep.run_lockstep`, and the others one by one
 (:func:`~hurex_mj.experiments.sweep_backends.run_task`). Each run gives the metrics it
 gives alone (the batch is bit-identical per run). ``wall_s`` of a batched run is the
 group's wall time shared equally among its runs.
@@ -17,8 +17,8 @@ from typing import Any, Sequence
 
 from hurex_mj.experiments.sweep_backends import Task, run_metrics, run_task
 from hurex_mj.plant.twin import PhysicallyImpossibleState
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 
 #: Runs per lockstep group: enough to amortise the per-tick Python overhead, few enough
 #: that an interrupted sweep loses little (each group's outcomes are written as it ends).

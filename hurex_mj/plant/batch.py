@@ -4,7 +4,7 @@ Each twin keeps its own mjModel/mjData and its own checks, so a twin in a batch 
 bit for bit what it gives alone: the batch only moves the ``mj_step`` calls of the
 native backend into compiled code that releases the GIL (:func:`step_many`), so that
 ``threads`` of them run at once. The step API is split so that a caller can overlap the
-physics of one group of twins with Python work on another (:mod:`hurex_mj.sim.batch`):
+physics of one group of twins with Python work on another (:mod:`hurex_mj.sim.lockstep`):
 
     batch.begin(rows, duties, duration)   # checks, duties into ctrl (Python)
     batch.advance(rows)                   # physics, no GIL (any thread)

@@ -102,9 +102,9 @@ class ClosedLoop:
        lockstep batch) and calls :meth:`observe`.
 
     After the last tick :meth:`finish` logs the final state (:meth:`decide` does it itself).
-    :func:`run` drives one loop; :mod:`hurex_mj.sim.batch` many in lockstep; the environments
-    (:mod:`hurex_mj.sim.env`, :mod:`hurex_mj.sim.gym_env`) one per env in agent mode; the
-    soak (:mod:`hurex_mj.sim.soak`) one without a log, its faults swapped by
+    :func:`run` drives one loop; :mod:`hurex_mj.sim.lockstep` many in lockstep; the environments
+    (:mod:`hurex_mj.envs.dm_env`, :mod:`hurex_mj.envs.gym_env`) one per env in agent mode; the
+    soak (:mod:`hurex_mj.bench.soak`) one without a log, its faults swapped by
     :meth:`set_faults`. Construction resets (:meth:`reset`).
     """
 

@@ -9,12 +9,11 @@
 | :mod:`~hurex_mj.video.writer` | MP4, GIF and WebP writers, the GIF fallback |
 | :mod:`~hurex_mj.video.options` | fps, size, camera, quality, format: declared once and checked |
 | :mod:`~hurex_mj.video.recorder` | frames of a twin, gated by simulated time, as the runner's observer |
-| :mod:`~hurex_mj.video.bench` | rendering speed |
+| :mod:`~hurex_mj.video.render_speed` | rendering speed |
 
 The ``hurex-mj video`` command is :mod:`hurex_mj.cli.video`.
 """
 
-from hurex_mj.video.bench import benchmark_render, benchmark_text
 from hurex_mj.video.geometry import cable_anchor_angle, cable_path, ghost_pose, pma_segment, tangent_angle
 from hurex_mj.video.look import pma_length, pma_radius, pressure_rgba
 from hurex_mj.video.options import DEFAULT_SIZE, MAX_FPS, check_options, parse_size
@@ -27,6 +26,7 @@ from hurex_mj.video.recorder import (
                                      record_scenario,
                                      reference_curve,
 )
+from hurex_mj.video.render_speed import benchmark_render, benchmark_text
 from hurex_mj.video.scene import (
                                      QUALITIES,
                                      VIRTUAL_CAMERAS,

@@ -169,7 +169,7 @@ class VideoRecorder:
     `labels` (e.g. ``{"scenario": "nominal_sine", "controller": "pid"}``) go in the title
     line; `duration` (s) fixes the chart's time axis; `reference_curve` ``(times, angles)``
     (s, rad) draws the whole reference ahead in the chart. `quality` "fast" turns shadows,
-    reflections and multisampling off (see :func:`hurex_mj.video.bench.benchmark_render`);
+    reflections and multisampling off (see :func:`hurex_mj.video.render_speed.benchmark_render`);
     "high" keeps the scene's settings. `overlay` False leaves out the text, chart and
     legend. `fallback` writes GIF when MP4 is asked for and no ffmpeg is available (else it
     raises).

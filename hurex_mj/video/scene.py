@@ -6,7 +6,7 @@ where the pulley and the cable wrap face the camera (see :data:`VIRTUAL_CAMERAS`
 
 Scene quality: ``"fast"`` (default) renders without shadows, reflections or multisample
 anti-aliasing, about 5x faster than ``"high"`` (the scene's own settings) on llvmpipe;
-``hurex-mj video --benchmark`` (:func:`hurex_mj.video.bench.benchmark_render`) measures it.
+``hurex-mj video --benchmark`` (:func:`hurex_mj.video.render_speed.benchmark_render`) measures it.
 
 Headless rendering needs ``MUJOCO_GL=egl`` in the environment before MuJoCo is first
 imported (MuJoCo picks its GL backend on import); the ``hurex-mj`` command sets it, the

@@ -233,7 +233,7 @@ def test_the_api_names_bad_arguments():
 
     import hurex_mj
     from hurex_mj.core.fields import InputError
-    from hurex_mj.sim import env
+    from hurex_mj.envs import dm_env as env
 
     with pytest.raises(InputError, match="TwinParams"):
         hurex_mj.KneeTwin("x")

@@ -133,7 +133,7 @@ def test_the_public_module_paths_do_not_warn() -> None:
             "from hurex_mj import pma\n"
             "print(hurex_mj.pma.__name__, hurex_mj.env.__name__)")
     out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["hurex_mj.physics.pma", "hurex_mj.sim.env"]
+    assert out.stdout.split() == ["hurex_mj.physics.pma", "hurex_mj.envs.dm_env"]
 
 
 def test_an_uninstalled_checkout_says_so_in_one_line() -> None:

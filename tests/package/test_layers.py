@@ -3,7 +3,8 @@
 Reads the source with ``ast`` (nothing is imported), so it checks every import statement,
 at the top of a module or inside a function:
 
-    core -> physics -> plant -> tasks -> controllers -> sim -> analysis | video -> experiments | identification -> cli
+    core -> physics -> plant -> tasks -> controllers -> sim -> analysis | video
+        -> experiments | identification | envs | bench -> cli
 
 A module may import its own layer and the layers below it; ``analysis`` and ``video`` are
 siblings and import neither each other. An import inside a function is allowed only for
@@ -25,7 +26,7 @@ import hurex_mj
 
 PACKAGE = Path(hurex_mj.__file__).resolve().parent
 LAYERS = {"core": 0, "physics": 1, "plant": 2, "tasks": 3, "controllers": 4, "sim": 5, "analysis": 6, "video": 6,
-          "experiments": 7, "identification": 7, "cli": 8}
+          "experiments": 7, "identification": 7, "envs": 7, "bench": 7, "cli": 8}
 #: Siblings on one layer that must not import each other.
 SIBLINGS = {frozenset({"analysis", "video"})}
 #: Top-level modules of the package and the layer they sit on (the package entry points).

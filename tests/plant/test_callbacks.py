@@ -246,7 +246,7 @@ def test_raw_step_without_callbacks_is_detected(nominal_twin, clean_callbacks):
 def test_a_twin_builds_inside_another_twins_block(clean_callbacks):
     """Compiling with a Python callback installed fails in MuJoCo (#1014): building a twin,
     or an environment, inside another twin's block must still work."""
-    from hurex_mj.sim import env
+    from hurex_mj.envs import dm_env as env
 
     first = hurex_mj.KneeTwin()
     with first.callbacks():

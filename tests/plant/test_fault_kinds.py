@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from hurex_mj.analysis import fault_table
+from hurex_mj.bench.soak_plan import SoakSettings, make_plan
 from hurex_mj.core.fields import Choice, Field, declare
 from hurex_mj.plant import layout
 from hurex_mj.plant.faults import (
@@ -38,7 +39,6 @@ from hurex_mj.sim import schema
 from hurex_mj.sim.build import build, run_scenario
 from hurex_mj.sim.faulty import FaultyController
 from hurex_mj.sim.scenario import load_scenario, shipped_scenarios
-from hurex_mj.sim.soak_plan import SoakSettings, make_plan
 from hurex_mj.sim.supervisor import LEAK
 
 PLACES = {"plant": PlantFault, "valves": ValveFault, "sensors": SensorFault, "controller": ControllerFaultKind}

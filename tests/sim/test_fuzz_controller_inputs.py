@@ -30,12 +30,12 @@ from hypothesis import strategies as st  # noqa: E402
 
 import hurex_mj  # noqa: E402
 from hurex_mj.core.fields import InputError  # noqa: E402
-from hurex_mj.sim import env as dm_knee_env  # noqa: E402
+from hurex_mj.envs import dm_env as dm_knee_env  # noqa: E402
+from hurex_mj.envs.gym_env import KneeGymEnv  # noqa: E402
+from hurex_mj.envs.vector_env import KneeVectorEnv  # noqa: E402
 from hurex_mj.sim.build import build  # noqa: E402
-from hurex_mj.sim.gym_env import KneeGymEnv  # noqa: E402
 from hurex_mj.sim.runner import ClosedLoop  # noqa: E402
 from hurex_mj.sim.scenario import load_scenario  # noqa: E402
-from hurex_mj.sim.vector_env import KneeVectorEnv  # noqa: E402
 
 TICKS = 40  # 0.4 s of the paper's sine per example
 CHANNELS = ("knee", "knee_velocity", "hip", "force0", "force1", "pressure0", "pressure1")

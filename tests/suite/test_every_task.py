@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from dm_env import test_utils
 
-from hurex_mj.sim import env as knee_env
+from hurex_mj.envs import dm_env as knee_env
 
 TASKS = knee_env.shipped_tasks()
 

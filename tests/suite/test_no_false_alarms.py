@@ -11,8 +11,8 @@ from __future__ import annotations
 import pytest
 
 from hurex_mj.experiments.fault_checks import false_alarms
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.scenario import load_scenario, shipped_scenarios
 
 

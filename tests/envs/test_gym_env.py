@@ -15,10 +15,10 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from hurex_mj.core.fields import InputError
-from hurex_mj.sim import env as dm_knee_env
-from hurex_mj.sim.gym_env import ENV_ID, KneeGymEnv, register_envs
+from hurex_mj.envs import dm_env as dm_knee_env
+from hurex_mj.envs.gym_env import ENV_ID, KneeGymEnv, register_envs
+from hurex_mj.envs.vector_env import KneeVectorEnv
 from hurex_mj.sim.scenario import load_scenario
-from hurex_mj.sim.vector_env import KneeVectorEnv
 
 SHORT = 0.3  # s: 30 control ticks of 10 ms, a short episode
 #: check_env warns about infinite Box bounds; the angles have none (gym_env's module doc).
@@ -253,11 +253,11 @@ def _python(code: str) -> subprocess.CompletedProcess:
 
 
 def test_importing_the_package_does_not_import_gymnasium():
-    out = _python("import sys, hurex_mj, hurex_mj.sim.env; hurex_mj.env; print('gymnasium' in sys.modules)")
+    out = _python("import sys, hurex_mj, hurex_mj.envs.dm_env; hurex_mj.env; print('gymnasium' in sys.modules)")
     assert out.returncode == 0 and out.stdout.split() == ["False"], out.stderr
 
 
-@pytest.mark.parametrize("module", ["hurex_mj.sim.gym_env", "hurex_mj.sim.vector_env"])
+@pytest.mark.parametrize("module", ["hurex_mj.envs.gym_env", "hurex_mj.envs.vector_env"])
 def test_without_gymnasium_the_error_names_the_extra(module):
     out = _python(f"import sys; sys.modules['gymnasium'] = None; import {module}")
     assert out.returncode != 0 and "pip install 'hurex-mj[gym]'" in out.stderr, out.stderr

@@ -2,12 +2,12 @@
 
 ``KneeGymEnv("nominal_sine")`` wraps one scenario (a shipped name, a ``.toml`` path or a
 loaded :class:`~hurex_mj.sim.scenario.Scenario`) with the semantics of the ``dm_env``
-environment :class:`hurex_mj.sim.env.KneeEnv`: the scenario's plant, sensors, valves,
+environment :class:`hurex_mj.envs.dm_env.KneeEnv`: the scenario's plant, sensors, valves,
 patient and disturbances, its reference as the task, the agent acting every
 ``control_timestep`` s (zero-order hold) through the twin's public ``step`` (every
 physical-state check stays on). :func:`register_envs` registers it as
 ``hurex_mj/Knee-v0`` (``gymnasium.make("hurex_mj/Knee-v0", scenario="gait_patient")``);
-``gymnasium.make_vec`` on that id gives :class:`hurex_mj.sim.vector_env.KneeVectorEnv`.
+``gymnasium.make_vec`` on that id gives :class:`hurex_mj.envs.vector_env.KneeVectorEnv`.
 
 ## Action space
 
@@ -39,7 +39,7 @@ scenario's ``[sensors]``; never ground truth) and the reference sample at that t
 | 9 | desired knee acceleration | rad/s^2 | -inf, inf |
 | 10 | prescribed hip angle | rad | -inf, inf |
 | 11 | `safety_tripped`: 1 once the safety supervisor has latched a safe state | - | 0, 1 |
-| 12 | `safety_cause`: index in :data:`hurex_mj.sim.env_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none | - | -1, len(SAFETY_CAUSES) - 1 |
+| 12 | `safety_cause`: index in :data:`hurex_mj.envs.agent_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none | - | -1, len(SAFETY_CAUSES) - 1 |
 
 The finite bounds are the twin's physical-state checks (a cable cannot push; an absolute
 pressure in (0, supply + margin]), widened by one quantisation step of the channel;
@@ -52,7 +52,7 @@ reads what the agent read, latches at the next step.
 ## Reward, episode end
 
 Reward per step: ``1 / (1 + (e / 1 deg)^2)``, e the TRUE knee tracking error after the
-step (1 on the reference, 0.5 at 1 deg off), as :class:`~hurex_mj.sim.env.KneeEnv`.
+step (1 on the reference, 0.5 at 1 deg off), as :class:`~hurex_mj.envs.dm_env.KneeEnv`.
 Every episode starts at rest on the reference's initial angle with the pressures that hold
 it at the scenario's initial mean cable tension, and lasts the scenario's run duration
 (or ``duration`` s): the step that reaches it returns ``truncated=True`` (a time limit,
@@ -69,7 +69,7 @@ True with ``error`` (the exception's message) and ``time`` (s). A further ``step
 
 **Safety supervisor.** On by default, configured by the scenario's ``[safety]`` table
 (``safety=False``, or ``[safety] enabled = false``, for a bare agent); it stands between
-the action and the valves (:mod:`hurex_mj.sim.env_safety`: the env drives the tick of
+the action and the valves (:mod:`hurex_mj.envs.agent_safety`: the env drives the tick of
 :class:`hurex_mj.sim.runner.ClosedLoop` in agent mode; ``env.loop.run_log()`` is the
 episode's RunLog, every tick with the final state once the episode has ended). The step at which it latches
 a safe state returns ``terminated=True`` with that step's reward, ``safety_tripped`` = 1
@@ -101,16 +101,16 @@ try:
     import gymnasium
     from gymnasium import spaces
 except ImportError as exc:  # an optional extra: say which
-    raise ImportError("hurex_mj.sim.gym_env needs Gymnasium, the optional extra [gym]: "
+    raise ImportError("hurex_mj.envs.gym_env needs Gymnasium, the optional extra [gym]: "
                       "pip install 'hurex-mj[gym]'") from exc
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import PA_PER_BAR
+from hurex_mj.envs.agent_safety import SAFETY_CAUSES, SafetyView, agent_loop, check_safety_flag
+from hurex_mj.envs.dm_env import REWARD_SCALE_RAD
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
-from hurex_mj.sim.env import REWARD_SCALE_RAD
-from hurex_mj.sim.env_safety import SAFETY_CAUSES, SafetyView, agent_loop, check_safety_flag
 
 #: The id :func:`register_envs` registers.
 ENV_ID = "hurex_mj/Knee-v0"
@@ -280,8 +280,8 @@ def register_envs() -> None:
     ``duration``; ``gymnasium.make_vec`` also takes ``num_envs`` and ``threads``."""
     if ENV_ID in gymnasium.registry:
         return
-    gymnasium.register(ENV_ID, entry_point="hurex_mj.sim.gym_env:KneeGymEnv",
-                       vector_entry_point="hurex_mj.sim.vector_env:KneeVectorEnv",
+    gymnasium.register(ENV_ID, entry_point="hurex_mj.envs.gym_env:KneeGymEnv",
+                       vector_entry_point="hurex_mj.envs.vector_env:KneeVectorEnv",
                        kwargs={"scenario": "nominal_sine"})
 
 

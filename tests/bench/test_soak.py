@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import hurex_mj
+from hurex_mj.bench.soak import AirBalance, blended, run_soak
+from hurex_mj.bench.soak_plan import GLITCHES, SoakSettings, make_plan
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.faults import FAULT_CLASSES
-from hurex_mj.sim.soak import AirBalance, blended, run_soak
-from hurex_mj.sim.soak_plan import GLITCHES, SoakSettings, make_plan
 from hurex_mj.tasks.references import ReferenceSample
 
 GAMMA, RT = 1.4, 287.0 * 293.15

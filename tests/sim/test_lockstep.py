@@ -9,8 +9,8 @@ import hurex_mj
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.batch import TwinBatch
 from hurex_mj.sim import runner
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.scenario import load_scenario
 
 _FIELDS = ("time", "knee", "knee_measured", "hip", "pressures_bar", "cable_forces", "duties", "air_used")

@@ -1,6 +1,6 @@
 """A ``dm_env`` environment around the twin, for learning agents and external controllers.
 
-``env = hurex_mj.sim.env.load("nominal_sine")`` builds one from any scenario (by name or
+``env = hurex_mj.envs.dm_env.load("nominal_sine")`` builds one from any scenario (by name or
 path): the scenario's plant, sensors, valves, patient and disturbances, and its
 reference as the task. The agent acts at the control rate (10 ms by default, zero-order
 hold) through the twin's public ``step``, so the physical-state checks stay on.
@@ -22,11 +22,11 @@ Observation (an ``OrderedDict`` of float64 arrays, the sensor readings, never gr
 | `pressures_bar` | (2,) | bar gauge |
 | `reference` | (4,) | desired knee angle rad, velocity rad/s, acceleration rad/s^2, prescribed hip angle rad |
 | `safety_tripped` | (1,) | 1 once the safety supervisor has latched a safe state, else 0 |
-| `safety_cause` | (1,) | index in :data:`hurex_mj.sim.env_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none |
+| `safety_cause` | (1,) | index in :data:`hurex_mj.envs.agent_safety.SAFETY_CAUSES` of the cause that latched it, -1 while none |
 
 The readings include the scenario's sensor faults; its plant and valve faults act on the
 twin; its controller faults do not apply (the agent is the controller). The env drives a
-:class:`hurex_mj.sim.runner.ClosedLoop` in agent mode (:mod:`hurex_mj.sim.env_safety`): a
+:class:`hurex_mj.sim.runner.ClosedLoop` in agent mode (:mod:`hurex_mj.envs.agent_safety`): a
 tick in the order of a run of the scenario; ``env.loop.run_log()`` is the episode's RunLog.
 
 Reward per step: ``1 / (1 + (e / 1 deg)^2)`` with e the TRUE knee tracking error after
@@ -58,9 +58,9 @@ import numpy as np
 from dm_env import specs
 
 from hurex_mj.core.fields import InputError
+from hurex_mj.envs.agent_safety import SafetyView, agent_loop, check_safety_flag
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
-from hurex_mj.sim.env_safety import SafetyView, agent_loop, check_safety_flag
 
 #: Tracking error at which the reward halves, rad (1 degree).
 REWARD_SCALE_RAD = math.radians(1.0)

@@ -37,8 +37,8 @@ from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.plant.model import build_mjcf
 from hurex_mj.plant.twin import KneeTwin
 from hurex_mj.sim import runner
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.tasks.references import make_reference
 

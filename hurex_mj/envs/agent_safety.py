@@ -1,7 +1,7 @@
 """What the environments show an agent of the safety supervisor, and the agent-mode closed loop they drive.
 
-The ``dm_env`` environment (:mod:`hurex_mj.sim.env`) and the Gymnasium ones
-(:mod:`hurex_mj.sim.gym_env`, :mod:`hurex_mj.sim.vector_env`) drive a
+The ``dm_env`` environment (:mod:`hurex_mj.envs.dm_env`) and the Gymnasium ones
+(:mod:`hurex_mj.envs.gym_env`, :mod:`hurex_mj.envs.vector_env`) drive a
 :class:`hurex_mj.sim.runner.ClosedLoop` in agent mode (:func:`agent_loop`): the agent's
 action is the controller's answer for that tick (latency 0 s), and everything else is the
 tick of a run of the scenario, in its order, so an agent that acts as a controller does

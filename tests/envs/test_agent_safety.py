@@ -15,16 +15,16 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from hurex_mj.core.fields import InputError
-from hurex_mj.sim import env as dm_knee_env
-from hurex_mj.sim.batch import LoopSpec, run_lockstep
+from hurex_mj.envs import dm_env as dm_knee_env
+from hurex_mj.envs.agent_safety import NO_CAUSE, SAFETY_CAUSES
+from hurex_mj.envs.gym_env import OBSERVATION_NAMES, KneeGymEnv
+from hurex_mj.envs.vector_env import KneeVectorEnv
 from hurex_mj.sim.build import build, run_scenario
-from hurex_mj.sim.env_safety import NO_CAUSE, SAFETY_CAUSES
-from hurex_mj.sim.gym_env import OBSERVATION_NAMES, KneeGymEnv
+from hurex_mj.sim.lockstep import LoopSpec, run_lockstep
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.supervisor import CAUSES
-from hurex_mj.sim.vector_env import KneeVectorEnv
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 FAULT_AT = 0.5  # s: the shipped fault set's faults start at 12 s; moved earlier for short episodes

@@ -3,7 +3,7 @@
 ``KneeVectorEnv("nominal_sine", num_envs=16)`` runs 16 copies of one scenario (each its
 own twin; ``reset(seed=s)`` seeds sub-env i with ``s + i``), ``KneeVectorEnv([sc_a, sc_b])``
 one sub-env per scenario (N scenarios, or one scenario with N parameter sets made with
-``dataclasses.replace``). Each sub-env is a :class:`hurex_mj.sim.gym_env.KneeGymEnv`
+``dataclasses.replace``). Each sub-env is a :class:`hurex_mj.envs.gym_env.KneeGymEnv`
 (its spaces, reward, episode end, seeding and physically-impossible handling are those of
 the module doc there); only the physics calls of one step are batched
 (:class:`hurex_mj.plant.batch.TwinBatch`, ``threads`` threads without the GIL), so
@@ -50,14 +50,14 @@ try:
     from gymnasium.vector import AutoresetMode, VectorEnv
     from gymnasium.vector.utils import batch_space
 except ImportError as exc:  # an optional extra: say which
-    raise ImportError("hurex_mj.sim.vector_env needs Gymnasium, the optional extra [gym]: "
+    raise ImportError("hurex_mj.envs.vector_env needs Gymnasium, the optional extra [gym]: "
                       "pip install 'hurex-mj[gym]'") from exc
 
 from hurex_mj.core.fields import InputError
+from hurex_mj.envs.gym_env import OBSERVATION_NAMES, KneeGymEnv, as_array, stack_bounds
 from hurex_mj.plant.batch import TwinBatch
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
-from hurex_mj.sim.gym_env import OBSERVATION_NAMES, KneeGymEnv, as_array, stack_bounds
 
 ScenarioLike = str | Path | scenarios.Scenario
 

@@ -3,7 +3,7 @@
 ``hurex-mj soak`` (a benchmark, not a test of the default suite) runs one twin without a
 reset for ``duration`` s (default one hour) of the 16 s gait with a patient
 (``gait_patient``), FF+PID, the native backend and the safety supervisor, with the faults
-and disturbances of :mod:`hurex_mj.sim.soak_plan`. Each fault is armed at its start and
+and disturbances of :mod:`hurex_mj.bench.soak_plan`. Each fault is armed at its start and
 cleared at its end; at the first tick after it clears, the supervisor and the controller
 are reset (the operator's reset) and the gait resumes through a blend (``reengage`` s,
 minimum jerk) from the knee angle where the safe state left it to the gait reference:
@@ -33,6 +33,7 @@ import tracemalloc
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from hurex_mj.bench.soak_plan import Plan, SoakSettings, make_plan
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import EQ14_OFFSET_RAD, PA_PER_BAR
 from hurex_mj.physics import pneumatic_kernel as kernel
@@ -41,7 +42,6 @@ from hurex_mj.plant.layout import U_CABLE_SLACK
 from hurex_mj.sim.build import build
 from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.scenario import Scenario, load_scenario
-from hurex_mj.sim.soak_plan import Plan, SoakSettings, make_plan
 
 #: Fractions of the run at which the air balance and the memory are read.
 BALANCE_AT = (0.25, 0.5, 0.75, 1.0)

@@ -1,0 +1,1 @@
+"""Benchmarks that print figures: the twin's speed (``hurex-mj bench``) and the soak (``hurex-mj soak``)."""

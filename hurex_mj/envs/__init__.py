@@ -1,0 +1,1 @@
+"""Environments for learning agents: the dm_env and Gymnasium interfaces to any scenario."""
