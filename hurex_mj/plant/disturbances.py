@@ -2,8 +2,10 @@
 
 Every load answers ``torque(t, knee, knee_velocity) -> float`` in N m, positive = flexion
 (the twin's convention, see :mod:`hurex_mj.core.conventions`). The twin calls it inside
-MuJoCo's step, once per 1 ms timestep, so the methods use plain float arithmetic only
-(no numpy) and the objects are frozen: a load has no mutable state.
+MuJoCo's step, once per 1 ms timestep. Each class here describes itself by a record
+(``native_record()``) and its ``torque`` evaluates that record with
+:mod:`hurex_mj.plant.records`, the code the compiled callbacks run, so each formula is
+written once; the objects are frozen: a load has no mutable state.
 
 | class | torque |
 |---|---|
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, require
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.plant import layout
+from hurex_mj.plant.records import RecordedLoad
 
 #: Pulse shapes of :class:`TorquePulse`.
 PULSE_SHAPES = ("half_sine", "rectangle", "triangle", "raised_cosine")
@@ -36,7 +39,7 @@ _START = Field("s", 0.0, LONGEST_RUN_S, "within the longest run")
 
 
 @dataclass(frozen=True)
-class TorquePulse:
+class TorquePulse(RecordedLoad):
     """One torque pulse: `peak` N m (+ = flexion) from `start` s lasting `duration` s.
 
     Shapes (u = (t - start) / duration in [0, 1]): ``half_sine`` peak sin(pi u),
@@ -54,21 +57,8 @@ class TorquePulse:
         require(self, ("start", "duration", "peak"))
         check_declared(self)
 
-    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
-        u = (t - self.start) / self.duration
-        if u < 0.0 or u > 1.0:
-            return 0.0
-        shape = self.shape
-        if shape == "half_sine":
-            return self.peak * math.sin(math.pi * u)
-        if shape == "rectangle":
-            return self.peak
-        if shape == "triangle":
-            return self.peak * (1.0 - abs(2.0 * u - 1.0))
-        return self.peak * 0.5 * (1.0 - math.cos(2.0 * math.pi * u))
-
     def native_record(self) -> tuple[float, ...]:
-        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         return (layout.LOAD_PULSE, *layout.pulse_record(self.start, self.duration, self.peak, self.shape))
 
     @property
@@ -78,7 +68,7 @@ class TorquePulse:
 
 
 @dataclass(frozen=True)
-class ConstantTorque:
+class ConstantTorque(RecordedLoad):
     """`torque_nm` N m (+ = flexion) from `start` s until `stop` s (inf = forever)."""
 
     torque_nm: float = declare(None, _TORQUE, "torque, + = flexion")
@@ -93,16 +83,13 @@ class ConstantTorque:
             raise FieldError("stop", self.stop, f"({self.start:g}, inf] s",
                              f"stop = {self.stop!r} s is outside the allowed range ({self.start:g}, inf] s")
 
-    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
-        return self.torque_nm if self.start <= t < self.stop else 0.0
-
     def native_record(self) -> tuple[float, ...]:
-        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         return (layout.LOAD_CONSTANT, self.torque_nm, self.start, self.stop)
 
 
 @dataclass(frozen=True)
-class SineTorque:
+class SineTorque(RecordedLoad):
     """`amplitude` sin(2 pi (t - start) / period) N m from `start` s on (tremor-like)."""
 
     amplitude: float = declare(None, _TORQUE, "amplitude")
@@ -113,18 +100,13 @@ class SineTorque:
         require(self, ("amplitude", "period"))
         check_declared(self)
 
-    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
-        if t < self.start:
-            return 0.0
-        return self.amplitude * math.sin(2.0 * math.pi * (t - self.start) / self.period)
-
     def native_record(self) -> tuple[float, ...]:
-        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         return (layout.LOAD_SINE, self.amplitude, self.period, self.start)
 
 
 @dataclass(frozen=True)
-class Spasticity:
+class Spasticity(RecordedLoad):
     """Velocity-dependent resistance: -gain (|v| - threshold) sign(v) N m above `threshold` rad/s.
 
     A simple stand-in for the stretch reflex of a spastic limb: no torque at low
@@ -140,12 +122,6 @@ class Spasticity:
         require(self, ("gain",))
         check_declared(self)
 
-    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
-        excess = abs(knee_velocity) - self.threshold
-        if excess <= 0.0:
-            return 0.0
-        return -self.gain * excess if knee_velocity > 0.0 else self.gain * excess
-
     def native_record(self) -> tuple[float, ...]:
-        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         return (layout.LOAD_SPASTICITY, self.gain, self.threshold)

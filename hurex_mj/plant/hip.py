@@ -1,4 +1,8 @@
-"""What the plant needs from the prescribed hip angle: ``state(t)``, and the default hip held still."""
+"""What the plant needs from the prescribed hip angle: ``state(t)``, and the default hip held still.
+
+A trajectory with a record (``native_record()``, :mod:`hurex_mj.plant.records`) runs in the
+compiled control callback; any other object with ``state`` runs in the Python one.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from hurex_mj.plant.layout import HIP_CONSTANT
+from hurex_mj.plant.records import RecordedTrajectory, hip_derivatives, own_record
 
 
 class Trajectory(Protocol):
@@ -17,17 +22,14 @@ class Trajectory(Protocol):
 
 
 @dataclass(frozen=True)
-class Constant:
+class Constant(RecordedTrajectory):
     """A constant angle, rad (the twin's hip when none is prescribed: held at 0 rad)."""
 
     angle: float = 0.0
-
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.angle, 0.0, 0.0
 
     def native_record(self) -> tuple[float, ...]:
         """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
         return (HIP_CONSTANT, self.angle)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        return self.angle, 0.0, 0.0, 0.0
+        return hip_derivatives(own_record(self), 0, t)

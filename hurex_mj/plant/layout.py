@@ -28,7 +28,7 @@ from hurex_mj.physics.mckibben import McKibbenParams
 #: at the start of its first custom numeric (tells the callbacks "this model is a twin").
 MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
-LAYOUT_VERSION = 3.0
+LAYOUT_VERSION = 4.0
 NUMERIC_NAME = "hurex_mj"
 #: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
 BACKENDS = ("native", "python")
@@ -50,16 +50,19 @@ _NAMES = (
     "choked", "unchoked", "contraction_at_zero_angle", "timestep",
     # actuator ids and act addresses of the flexor and extensor PMAs
     "flexor_actuator", "extensor_actuator", "flexor_actadr", "extensor_actadr",
-    # valves: full-open inlet/exhaust area (m^2), always-open leak (m^2), stuck duty (NaN: not stuck)
-    "flexor_area", "extensor_area", "flexor_leak", "extensor_leak", "flexor_stuck", "extensor_stuck",
+    # valves: full-open inlet/exhaust area (m^2), always-open leak (m^2); a stuck valve is a fault word
+    "flexor_area", "extensor_area", "flexor_leak", "extensor_leak",
     # qpos / dof / actuator / sparse-M addresses
     "hip_qpos", "knee_qpos", "hip_dof", "knee_dof", "hip_actuator",
     "knee_mass_diag", "hip_mass_diag", "hip_knee_mass",
+    # lengths of the mjData arrays the callbacks index (the compiled ones view raw memory by them)
+    "size_qpos", "size_qvel", "size_act", "size_ctrl", "size_M", "size_userdata",
     # hip drive PD (1/s^2, 1/s), tendon coefficients on the knee (m), actuator force floor (N)
     "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
-    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL), the pressure's offset in a PMA's act, and
+    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL, read by hurex_mj.plant.bodies' muscle seam), the
+    # pressure's offset in a PMA's act, and
     # the physical law's constants in the field order of McKibbenParams
     "muscle", "pressure_offset", *(f"mk_{f.name}" for f in dataclasses.fields(McKibbenParams)),
 )

@@ -1,6 +1,7 @@
 """Raw memory access for the compiled callbacks: numba intrinsics on mjModel/mjData addresses.
 
-Loads and stores of doubles and pointers at byte addresses, acquire/release int64 words
+Loads and stores of doubles and pointers at byte addresses, arrays viewing the doubles an
+mjModel/mjData pointer field points to, acquire/release int64 words
 for the batch's spinning worker, and a call of ``void f(const mjModel*, mjData*)`` by its
 address (MuJoCo's ``mj_step``). Importing this module imports numba.
 """
@@ -35,6 +36,20 @@ def _load_u64(typingctx, address):
     def codegen(context, builder, signature, args):
         return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
     return types.uint64(types.uint64), codegen
+
+
+@intrinsic
+def _f64_pointer(typingctx, address):
+    """The address as a ``double*`` (for ``numba.carray``)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+    return types.CPointer(types.float64)(types.uint64), codegen
+
+
+@_jit
+def _view(struct, offset, size):
+    """The `size` doubles whose pointer sits at `offset` in the struct, as an array (no copy)."""
+    return numba.carray(_f64_pointer(_load_u64(struct + numba.uint64(offset))), size)
 
 
 @_jit

@@ -22,23 +22,24 @@ Its torque (N m, + = flexion, theta in rad with + = flexion, 0 = straight knee) 
 | `pulses` | () | - | :class:`hurex_mj.plant.disturbances.TorquePulse` s: voluntary or involuntary (spasm) torques |
 
 Every number is a stated assumption; scenarios set them explicitly. The model is frozen
-and stateless; its ``torque`` uses plain float math (it runs inside MuJoCo's step).
+and stateless; its ``torque`` evaluates its record (:mod:`hurex_mj.plant.records`), the
+code the compiled callbacks run inside MuJoCo's step.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Field, check_declared, declare
 from hurex_mj.plant import layout
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
+from hurex_mj.plant.records import RecordedLoad, own_record, patient_passive_torque
 
 _ASSUMED = "assumption (module docstring)"
 
 
 @dataclass(frozen=True)
-class PatientKnee:
+class PatientKnee(RecordedLoad):
     """Passive knee tissue, end stops, an optional spastic catch and torque pulses (see module doc)."""
 
     stiffness: float = declare(2.0, Field("N m/rad", 0.0, 500.0, _ASSUMED), "passive tissue stiffness k")
@@ -60,20 +61,10 @@ class PatientKnee:
 
     def passive_torque(self, knee: float, knee_velocity: float) -> float:
         """Tissue torque without spasticity or pulses, N m."""
-        return (-self.stiffness * (knee - self.rest_angle) - self.damping * knee_velocity
-                + self.extension_stop_torque * math.exp(-knee / self.extension_stop_scale)
-                - self.flexion_stop_torque * math.exp((knee - self.flexion_stop_angle) / self.flexion_stop_scale))
-
-    def torque(self, t: float, knee: float, knee_velocity: float) -> float:
-        total = self.passive_torque(knee, knee_velocity)
-        if self.spasticity is not None:
-            total += self.spasticity.torque(t, knee, knee_velocity)
-        for pulse in self.pulses:
-            total += pulse.torque(t, knee, knee_velocity)
-        return total
+        return patient_passive_torque(own_record(self), 1, knee, knee_velocity)
 
     def native_record(self) -> tuple[float, ...]:
-        """This load for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         spastic = self.spasticity
         record = [layout.LOAD_PATIENT, self.stiffness, self.rest_angle, self.damping, self.extension_stop_torque,
                   self.extension_stop_scale, self.flexion_stop_angle, self.flexion_stop_torque,

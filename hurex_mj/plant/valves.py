@@ -14,7 +14,8 @@ Duties outside [-1, 1] are clipped to it; a non-finite duty is an error (checked
 twin before stepping). A valve bank is any object with ``areas(pma_index, duty)``
 returning plain floats ``(inlet_area_m2, exhaust_area_m2)``; it is called inside
 MuJoCo's step, so it must be cheap and free of numpy. Scenarios replace or wrap the bank
-to inject faults (a weak or leaking valve, a stuck spool).
+for a weak or leaking valve; a stuck spool is a plant fault (``valve_stuck_*`` in
+:mod:`hurex_mj.plant.faults`, a fault word both backends apply).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from hurex_mj.core.fields import Field, Pair, check_declared, declare, require
+from hurex_mj.plant.bodies import clip_duty, valve_areas
 
 
 class ValveBank(Protocol):
@@ -32,11 +34,6 @@ class ValveBank(Protocol):
     def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
         """(inlet area, exhaust area) in m^2 of PMA `pma_index` (0 flexor, 1 extensor) at `duty`."""
         ...
-
-
-def clip_duty(duty: float) -> float:
-    """Clip a duty to [-1, 1] (plain float math)."""
-    return -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
 
 
 @dataclass(frozen=True)
@@ -60,39 +57,14 @@ class ProportionalValves:
         require(self, ("max_area",))
         check_declared(self)
 
-    def native_record(self) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
-        """(full-open areas m^2, leak areas m^2, stuck duties (NaN: none)) per PMA, for the
-        compiled callbacks, which apply :meth:`areas` to them."""
+    def native_record(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(full-open areas m^2, leak areas m^2) per PMA: what :meth:`areas` applies
+        :func:`hurex_mj.plant.bodies.valve_areas` to, as the compiled callbacks do."""
         return ((self.area_scale[0] * self.max_area, self.area_scale[1] * self.max_area),
-                (self.leak_area[0], self.leak_area[1]), (math.nan, math.nan))
+                (self.leak_area[0], self.leak_area[1]))
 
     def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
-        u = clip_duty(duty)
-        area = self.area_scale[pma_index] * self.max_area
-        leak = self.leak_area[pma_index]
-        if u >= 0.0:
-            return u * area, leak
-        return 0.0, leak - u * area
+        return valve_areas(self.area_scale[pma_index] * self.max_area, self.leak_area[pma_index], duty)
 
 
-@dataclass(frozen=True)
-class StuckValve:
-    """Wraps a bank so that PMA `pma_index` ignores its command and holds `stuck_duty`."""
-
-    base: ValveBank
-    pma_index: int
-    stuck_duty: float
-
-    def native_record(self):
-        """The base bank's record with this PMA's duty stuck (an inner stuck valve wins, as in
-        :meth:`areas`); AttributeError when the base has no compiled form."""
-        areas, leaks, stuck = self.base.native_record()
-        stuck = list(stuck)
-        if math.isnan(stuck[self.pma_index]):
-            stuck[self.pma_index] = float(self.stuck_duty)
-        return areas, leaks, tuple(stuck)
-
-    def areas(self, pma_index: int, duty: float) -> tuple[float, float]:
-        if pma_index == self.pma_index:
-            return self.base.areas(pma_index, self.stuck_duty)
-        return self.base.areas(pma_index, duty)
+__all__ = ["ValveBank", "ProportionalValves", "clip_duty"]

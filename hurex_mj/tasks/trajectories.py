@@ -1,7 +1,9 @@
 """Time trajectories with analytic derivatives: hip inputs and knee references.
 
 Every trajectory answers ``state(t) -> (angle, velocity, acceleration)`` in rad, rad/s,
-rad/s^2 as plain floats (the hip's is evaluated inside MuJoCo's step); the analytic ones
+rad/s^2 as plain floats (the hip's is evaluated inside MuJoCo's step; :class:`Sine`,
+:class:`Fourier` and :class:`Sampled` evaluate their record with
+:mod:`hurex_mj.plant.records`, the same code the compiled callbacks run); the analytic ones
 also answer ``derivatives(t) -> (angle, velocity, acceleration, jerk)`` (jerk in rad/s^3,
 needed by the model-based feed-forward for the force rate). ``sample(trajectory, times)``
 evaluates one on an array of times. Angles are in the twin's convention (see
@@ -17,9 +19,9 @@ from typing import Sequence
 import numpy as np
 
 from hurex_mj.core.fields import InputError, check_number
-from hurex_mj.core.interpolation import hermite_segment
 from hurex_mj.plant import layout
 from hurex_mj.plant.hip import Constant, Trajectory
+from hurex_mj.plant.records import RecordedTrajectory, hip_derivatives, own_record
 
 
 def sample(trajectory: Trajectory, times: Sequence[float]) -> np.ndarray:
@@ -28,7 +30,7 @@ def sample(trajectory: Trajectory, times: Sequence[float]) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Sine:
+class Sine(RecordedTrajectory):
     """offset + amplitude sin(2 pi t / period + phase); rad, s, rad."""
 
     amplitude: float
@@ -39,22 +41,16 @@ class Sine:
     def __post_init__(self) -> None:
         check_number("period", self.period, 0.0, unit="s", low_open=True)
 
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.derivatives(t)[:3]
-
     def native_record(self) -> tuple[float, ...]:
-        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This trajectory's record (:mod:`hurex_mj.plant.records`), which ``state`` evaluates."""
         return (layout.HIP_SINE, self.amplitude, self.period, self.offset, self.phase)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        w = 2.0 * math.pi / self.period
-        s, c = math.sin(w * t + self.phase), math.cos(w * t + self.phase)
-        a = self.amplitude
-        return self.offset + a * s, a * w * c, -a * w * w * s, -a * w ** 3 * c
+        return hip_derivatives(own_record(self), 0, t)
 
 
 @dataclass(frozen=True)
-class Fourier:
+class Fourier(RecordedTrajectory):
     """Periodic a0 + sum_k (a_k cos(k w t) + b_k sin(k w t)), w = 2 pi / period; rad.
 
     ``time_offset`` shifts the phase: the value at t is the series at t + time_offset.
@@ -79,29 +75,17 @@ class Fourier:
                        sin_coefficients=tuple(factor * b for b in self.sin_coefficients),
                        time_offset=self.time_offset)
 
-    def state(self, t: float) -> tuple[float, float, float]:
-        return self.derivatives(t)[:3]
-
     def native_record(self) -> tuple[float, ...]:
-        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This trajectory's record (:mod:`hurex_mj.plant.records`), which ``state`` evaluates."""
         return (layout.HIP_FOURIER, self.period, self.a0, self.time_offset, len(self.cos_coefficients),
                 *self.cos_coefficients, *self.sin_coefficients)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
-        w = 2.0 * math.pi / self.period
-        angle, velocity, acceleration, jerk = self.a0, 0.0, 0.0, 0.0
-        for k, (a, b) in enumerate(zip(self.cos_coefficients, self.sin_coefficients), start=1):
-            kw = k * w
-            c, s = math.cos(kw * (t + self.time_offset)), math.sin(kw * (t + self.time_offset))
-            angle += a * c + b * s
-            velocity += kw * (b * c - a * s)
-            acceleration -= kw * kw * (a * c + b * s)
-            jerk -= kw ** 3 * (b * c - a * s)
-        return angle, velocity, acceleration, jerk
+        return hip_derivatives(own_record(self), 0, t)
 
 
 @dataclass(frozen=True)
-class Sampled:
+class Sampled(RecordedTrajectory):
     """Cubic Hermite interpolation of samples (times s, angles rad), held beyond the ends.
 
     Slopes at the knots are central differences (one-sided at the ends), so the angle
@@ -120,19 +104,8 @@ class Sampled:
         object.__setattr__(self, "_slopes", tuple(np.gradient(np.asarray(self.angles, float), t)))
 
     def native_record(self) -> tuple[float, ...]:
-        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This trajectory's record (:mod:`hurex_mj.plant.records`), which ``state`` evaluates."""
         return (layout.HIP_SAMPLED, len(self.times), *self.times, *self.angles, *self._slopes)  # type: ignore[attr-defined]
-
-    def state(self, t: float) -> tuple[float, float, float]:
-        times, angles, slopes = self.times, self.angles, self._slopes  # type: ignore[attr-defined]
-        if t <= times[0]:
-            return angles[0], 0.0, 0.0
-        if t >= times[-1]:
-            return angles[-1], 0.0, 0.0
-        i = int(np.searchsorted(times, t)) - 1
-        h = times[i + 1] - times[i]
-        s = (t - times[i]) / h
-        return hermite_segment(s, h, angles[i], angles[i + 1], slopes[i] * h, slopes[i + 1] * h)
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 import hurex_mj
+from hurex_mj.core.units import PA_PER_BAR
 from hurex_mj.plant import layout, native
+from hurex_mj.plant.faults import FaultSchedule, ValveStuckClosed, ValveStuckOpen
 from hurex_mj.plant.native_callbacks import BackendFallbackWarning, choose_backend
 from hurex_mj.plant.native_struct import Offsets, find_offsets
-from hurex_mj.plant.valves import ProportionalValves, StuckValve
+from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
 from hurex_mj.sim.scenario import load_scenario
@@ -119,12 +121,17 @@ def test_each_model_carries_its_own_parameters():
 
 
 def test_stuck_valve_and_leak_agree_with_python():
-    valves = StuckValve(ProportionalValves(2e-6, (1.0, 0.5), (0.0, 3e-7)), pma_index=0, stuck_duty=0.6)
+    """A flexor valve pair stuck at full inlet (the fault words) on a leaking, weakened bank."""
+    valves = ProportionalValves(2e-6, (1.0, 0.5), (0.0, 3e-7))
+    stuck = [ValveStuckOpen(start=0.0, pma="flexor", valve="inlet"),
+             ValveStuckClosed(start=0.0, pma="flexor", valve="exhaust")]
     traces = []
     for backend in ("native", "python"):
         twin = hurex_mj.KneeTwin(valves=valves, backend=backend)
         assert twin.backend == backend
+        FaultSchedule(stuck, twin.params.supply_pressure_bar * PA_PER_BAR).apply_plant(twin, 0.0)
         twin.step((-1.0, 0.4), 0.3)
+        assert twin.pressures_bar[0] > 2.5  # the stuck-open inlet fills against an exhaust command
         traces.append(np.array([*twin.pressures_pa, twin.knee]))
     assert _same(*traces)
 
