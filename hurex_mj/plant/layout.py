@@ -10,9 +10,10 @@ and every thread (MuJoCo's callbacks are process-wide C globals):
 - ``mjData.userdata`` holds the step bookkeeping that detects a step taken without the
   callbacks (:data:`USERDATA_SIZE` words), so it is per simulation, not per process.
 
-Records are flat float tuples: a kind code, then its parameters. Objects that can run in
-compiled code say so with a ``native_record()`` method; anything else (a user-written
-load) is evaluated by the Python control callback instead.
+Records are flat float tuples: a kind code, then its parameters (evaluated by
+:mod:`hurex_mj.plant.records` on both backends). Objects described by a record say so
+with a ``native_record()`` method; anything else (a user-written load) is evaluated by the
+Python control callback instead. :mod:`hurex_mj.plant.parameters` fills the vector.
 """
 
 from __future__ import annotations

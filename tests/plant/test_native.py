@@ -148,6 +148,25 @@ def test_a_user_written_load_runs_in_python_with_compiled_actuators():
     assert native_twin.knee == python_twin.knee and native_twin.knee > 0.01
 
 
+def test_a_user_written_hip_trajectory_runs_in_python_on_both_backends():
+    """A hip with ``state`` only (no record) gives what the recorded trajectory of the same law gives."""
+    sine = Sine(amplitude=0.2, period=0.8)
+
+    class MyHip:
+        def state(self, t):
+            return sine.state(t)
+
+    knees = []
+    for backend in ("native", "python"):
+        for hip in (sine, MyHip()):
+            twin = hurex_mj.KneeTwin(hip=hip, backend=backend)
+            if backend == "native":
+                assert twin._callbacks.native_control == (hip is sine)
+            twin.step((0.3, -0.3), 0.3)
+            knees.append((twin.knee, twin.hip))
+    assert all(k == knees[0] for k in knees) and abs(knees[0][1]) > 0.01
+
+
 def test_a_subclass_that_changes_the_law_is_not_compiled():
     class Stiffer(hurex_mj.plant.patient.PatientKnee):
         def torque(self, t, knee, knee_velocity):
