@@ -1,6 +1,6 @@
 """Raw memory access for the compiled callbacks: numba intrinsics on mjModel/mjData addresses.
 
-Loads and stores of doubles and pointers at byte addresses, arrays viewing the doubles an
+Loads of doubles and pointers at byte addresses, arrays viewing the doubles an
 mjModel/mjData pointer field points to, acquire/release int64 words
 for the batch's spinning worker, and a call of ``void f(const mjModel*, mjData*)`` by its
 address (MuJoCo's ``mj_step``). Importing this module imports numba.
@@ -24,14 +24,6 @@ def _load_f64(typingctx, address):
 
 
 @intrinsic
-def _store_f64(typingctx, address, value):
-    def codegen(context, builder, signature, args):
-        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
-        return context.get_dummy_value()
-    return types.void(types.uint64, types.float64), codegen
-
-
-@intrinsic
 def _load_u64(typingctx, address):
     def codegen(context, builder, signature, args):
         return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
@@ -50,23 +42,6 @@ def _f64_pointer(typingctx, address):
 def _view(struct, offset, size):
     """The `size` doubles whose pointer sits at `offset` in the struct, as an array (no copy)."""
     return numba.carray(_f64_pointer(_load_u64(struct + numba.uint64(offset))), size)
-
-
-@_jit
-def _array(struct, offset):
-    """Address of the first element of the array whose pointer sits at `offset` in the struct."""
-    return _load_u64(struct + numba.uint64(offset))
-
-
-@_jit
-def _get(array, index):
-    return _load_f64(array + numba.uint64(8 * index))
-
-
-@_jit
-def _set(array, index, value):
-    _store_f64(array + numba.uint64(8 * index), value)
-
 
 
 @intrinsic
@@ -97,5 +72,3 @@ def _call_step(typingctx, function, model, data):
         builder.call(target, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
         return context.get_dummy_value()
     return types.void(types.uint64, types.uint64, types.uint64), codegen
-
-
