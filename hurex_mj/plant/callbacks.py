@@ -90,7 +90,7 @@ class PneumaticCallbacks:
         self._knee_qpos, self._knee_dof = indices.knee_qpos, indices.knee_dof
         force_min = float(model.actuator_forcerange[indices.pma_actuators[0], 0])
         #: The parameter vector the bodies read (the one the native backend writes into the model).
-        self.words = parameter_words(params, valves, hip, knee_loads, indices, force_min, muscle, data)
+        self.words = parameter_words(params, valves, hip, knee_loads, indices, force_min, muscle)
         self._p = [float(w) for w in self.words]
         #: Whether the valve bank is the proportional one described in the words (else its areas() runs).
         self._valve_record = valve_words(valves) is not None

@@ -56,8 +56,6 @@ _NAMES = (
     # qpos / dof / actuator / sparse-M addresses
     "hip_qpos", "knee_qpos", "hip_dof", "knee_dof", "hip_actuator",
     "knee_mass_diag", "hip_mass_diag", "hip_knee_mass",
-    # lengths of the mjData arrays the callbacks index (the compiled ones view raw memory by them)
-    "size_qpos", "size_qvel", "size_act", "size_ctrl", "size_M", "size_userdata",
     # hip drive PD (1/s^2, 1/s), tendon coefficients on the knee (m), actuator force floor (N)
     "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
     # 1 when the compiled control callback runs the hip and loads; where their records start

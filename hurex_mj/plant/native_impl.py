@@ -1,18 +1,20 @@
 """The twin's callbacks compiled by numba: the bodies of :mod:`hurex_mj.plant.bodies` on raw memory.
 
 The entry points take the raw mjModel*/mjData* addresses MuJoCo passes a C callback, view
-the fields they need as arrays (``numba.carray`` over each field's pointer, of the length
-the parameter vector records), and call the same functions the Python backend calls:
-:mod:`hurex_mj.plant.bodies` for the physics and :mod:`hurex_mj.plant.records` for the hip
-trajectory and knee loads, compiled here from their own source (``register_jitable``), as
-are the kernels they call (:mod:`hurex_mj.physics.pneumatic_kernel`,
-:mod:`hurex_mj.physics.mckibben`). Nothing physical is written in this module.
+the fields they need as typed pointers (numba's ``CPointer(float64)``, indexed like an
+array), and call the same functions the Python backend calls: :mod:`hurex_mj.plant.bodies`
+for the physics and :mod:`hurex_mj.plant.records` for the hip trajectory and knee loads,
+compiled here from their own source (``register_jitable``), as are the kernels they call
+(:mod:`hurex_mj.physics.pneumatic_kernel`, :mod:`hurex_mj.physics.mckibben`). Nothing
+physical is written in this module.
 
-Why array views and plain functions rather than the bodies written on raw loads and
-stores: one source then serves both backends (a numpy view of mjData in Python, a view
-of the same memory here), and a ``carray`` over a pointer is a stack struct that the
-compiler reduces to the same loads and stores, so the compiled callbacks keep their
-speed; the Python backend pays for indexing numpy views instead of reading cached floats.
+Why typed pointers: indexing one compiles to the same loads and stores the callbacks did
+when they were written on raw addresses, so one source serves both backends (a numpy view
+in Python, a pointer here) at the compiled callbacks' old speed. ``numba.carray`` views
+would do too, but numba reference-counts every array passed to a function, and those
+calls cost the compiled callbacks a noticeable share of a step; pointers need no runtime
+(everything here is compiled with ``_nrt=False``). The Python backend pays for indexing
+numpy views instead of reading cached floats.
 
 Every constant comes from the model's parameter vector and every piece of per-step state
 lives in ``mjData.userdata`` (:mod:`hurex_mj.plant.layout`), so the functions are
@@ -36,7 +38,9 @@ from hurex_mj.plant import layout as L
 from hurex_mj.plant.native_memory import _call_step, _load_acquire, _load_f64, _load_u64, _store_release, _view
 from hurex_mj.plant.native_struct import Offsets
 
-_jit = numba.njit(cache=True, nogil=True)
+#: The callbacks allocate nothing (their arrays view MuJoCo's memory), so they are compiled
+#: without numba's reference counting, which would otherwise count every view passed to a body.
+_jit = numba.njit(cache=True, nogil=True, _nrt=False)
 
 
 #: The kernel functions the bodies call: registered with numba (``register_jitable``), so
@@ -53,7 +57,7 @@ for _name in MUSCLE_FUNCTIONS:
     register_jitable(getattr(_mckibben, _name))
 register_jitable(hermite_segment)
 for _function in bodies.FUNCTIONS + records.FUNCTIONS:
-    register_jitable(_function)
+    register_jitable(_nrt=False)(_function)
 
 # Positions of the fields in the offsets tuple (compile-time constants).
 _FIELDS = Offsets._fields
@@ -68,83 +72,70 @@ USERDATA = _FIELDS.index("data_userdata")
 
 @_jit
 def parameters(m, off):
-    """The twin's parameter vector in model `m` (empty when `m` is not a twin's)."""
-    count = _load_u64(m + numba.uint64(off[NNUMERICDATA]))
-    if count < numba.uint64(L.HEADER_SIZE):
-        return _view(m, off[NUMERIC_DATA], 0)
-    p = _view(m, off[NUMERIC_DATA], count)
-    if p[0] != L.MAGIC or p[1] != L.LAYOUT_VERSION:
-        return _view(m, off[NUMERIC_DATA], 0)
-    return p
-
-
-@_jit
-def _field(d, off, field, p, size_word):
-    """mjData field `field` (an index into `off`) as an array of the length word `size_word` of `p`."""
-    return _view(d, off[field], int(p[size_word]))
+    """(whether model `m` is a twin's, its parameter vector)."""
+    p = _view(m, off[NUMERIC_DATA])
+    if _load_u64(m + numba.uint64(off[NNUMERICDATA])) < numba.uint64(L.HEADER_SIZE):
+        return False, p
+    return p[0] == L.MAGIC and p[1] == L.LAYOUT_VERSION, p
 
 
 @_jit
 def act_dyn(m, d, i, off):
     """mjcb_act_dyn: :func:`hurex_mj.plant.bodies.pma_dyn`; 0 (MuJoCo's default) for other models."""
-    p = parameters(m, off)
-    if p.shape[0] == 0:
+    twin, p = parameters(m, off)
+    if not twin:
         return 0.0
     pma = bodies.pma_of(p, i)
     if pma < 0:
         return 0.0
-    bodies.pma_dyn(p, pma, i, _field(d, off, ACT, p, L.W.size_act), _field(d, off, ACT_DOT, p, L.W.size_act),
-                   _field(d, off, CTRL, p, L.W.size_ctrl), _field(d, off, USERDATA, p, L.W.size_userdata),
-                   _field(d, off, LENGTH, p, L.W.size_ctrl), _field(d, off, VELOCITY, p, L.W.size_ctrl))
+    bodies.pma_dyn(p, pma, i, _view(d, off[ACT]), _view(d, off[ACT_DOT]), _view(d, off[CTRL]),
+                   _view(d, off[USERDATA]), _view(d, off[LENGTH]), _view(d, off[VELOCITY]))
     return 0.0
 
 
 @_jit
 def act_gain(m, d, i, off):
     """mjcb_act_gain: :func:`hurex_mj.plant.bodies.tendon_gain`; 1 (MuJoCo's default) for other models."""
-    p = parameters(m, off)
-    if p.shape[0] == 0:
+    twin, p = parameters(m, off)
+    if not twin:
         return 1.0
     pma = bodies.pma_of(p, i)
     if pma < 0:
         return 1.0
-    return bodies.tendon_gain(p, pma, i, _field(d, off, ACT, p, L.W.size_act),
-                              _field(d, off, USERDATA, p, L.W.size_userdata), _field(d, off, LENGTH, p, L.W.size_ctrl))
+    return bodies.tendon_gain(p, pma, i, _view(d, off[ACT]), _view(d, off[USERDATA]), _view(d, off[LENGTH]))
 
 
 @_jit
 def act_bias(m, d, i, off):
     """mjcb_act_bias: :func:`hurex_mj.plant.bodies.tendon_bias`; 0 (MuJoCo's default) for other models."""
-    p = parameters(m, off)
-    if p.shape[0] == 0:
+    twin, p = parameters(m, off)
+    if not twin:
         return 0.0
     pma = bodies.pma_of(p, i)
     if pma < 0:
         return 0.0
-    return bodies.tendon_bias(p, pma, i, _field(d, off, ACT, p, L.W.size_act),
-                              _field(d, off, USERDATA, p, L.W.size_userdata), _field(d, off, LENGTH, p, L.W.size_ctrl))
+    return bodies.tendon_bias(p, pma, i, _view(d, off[ACT]), _view(d, off[USERDATA]), _view(d, off[LENGTH]))
 
 
 @_jit
 def control(m, d, off):
     """mjcb_control: step bookkeeping, then (when the hip and every load have records) the knee
     loads and the hip drive from their records (:func:`hurex_mj.plant.bodies.drive`)."""
-    p = parameters(m, off)
-    if p.shape[0] == 0:
+    twin, p = parameters(m, off)
+    if not twin:
         return
     t = _load_f64(d + numba.uint64(off[TIME]))
-    act, user = _field(d, off, ACT, p, L.W.size_act), _field(d, off, USERDATA, p, L.W.size_userdata)
+    act, user = _view(d, off[ACT]), _view(d, off[USERDATA])
     bodies.count_step(p, t, act, user)
     if p[L.W.native_control] == 0.0:
         return
-    qpos, qvel = _field(d, off, QPOS, p, L.W.size_qpos), _field(d, off, QVEL, p, L.W.size_qvel)
+    qpos, qvel = _view(d, off[QPOS]), _view(d, off[QVEL])
     knee_torque = records.knee_loads_torque(p, int(p[L.W.loads_start]), int(p[L.W.load_count]), t,
                                             qpos[int(p[L.W.knee_qpos])], qvel[int(p[L.W.knee_dof])])
     angle, velocity, acceleration = records.hip_state(p, int(p[L.W.hip_start]), t)
-    bodies.drive(p, angle, velocity, acceleration, knee_torque, qpos, qvel, act, _field(d, off, LENGTH, p, L.W.size_ctrl),
-                 user, _field(d, off, QFRC_PASSIVE, p, L.W.size_qvel), _field(d, off, QFRC_BIAS, p, L.W.size_qvel),
-                 _field(d, off, MASS, p, L.W.size_M), _field(d, off, QFRC_APPLIED, p, L.W.size_qvel),
-                 _field(d, off, CTRL, p, L.W.size_ctrl))
+    bodies.drive(p, angle, velocity, acceleration, knee_torque, qpos, qvel, act, _view(d, off[LENGTH]), user,
+                 _view(d, off[QFRC_PASSIVE]), _view(d, off[QFRC_BIAS]), _view(d, off[MASS]),
+                 _view(d, off[QFRC_APPLIED]), _view(d, off[CTRL]))
 
 
 # ---- stepping many twins without the GIL (hurex_mj.plant.batch) ----

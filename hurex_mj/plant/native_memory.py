@@ -1,6 +1,6 @@
 """Raw memory access for the compiled callbacks: numba intrinsics on mjModel/mjData addresses.
 
-Loads of doubles and pointers at byte addresses, arrays viewing the doubles an
+Loads of doubles and pointers at byte addresses, typed pointers to the doubles an
 mjModel/mjData pointer field points to, acquire/release int64 words
 for the batch's spinning worker, and a call of ``void f(const mjModel*, mjData*)`` by its
 address (MuJoCo's ``mj_step``). Importing this module imports numba.
@@ -13,7 +13,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = numba.njit(cache=True, nogil=True, _nrt=False)
 
 
 @intrinsic
@@ -32,16 +32,17 @@ def _load_u64(typingctx, address):
 
 @intrinsic
 def _f64_pointer(typingctx, address):
-    """The address as a ``double*`` (for ``numba.carray``)."""
+    """The address as a ``double*``, which compiled code indexes like an array."""
     def codegen(context, builder, signature, args):
         return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
     return types.CPointer(types.float64)(types.uint64), codegen
 
 
 @_jit
-def _view(struct, offset, size):
-    """The `size` doubles whose pointer sits at `offset` in the struct, as an array (no copy)."""
-    return numba.carray(_f64_pointer(_load_u64(struct + numba.uint64(offset))), size)
+def _view(struct, offset):
+    """The doubles the pointer field at `offset` in the struct points to, as a typed pointer
+    (indexed like an array, without bounds or a length)."""
+    return _f64_pointer(_load_u64(struct + numba.uint64(offset)))
 
 
 @intrinsic

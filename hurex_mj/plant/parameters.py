@@ -11,8 +11,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Sequence
 
-import mujoco
-
 from hurex_mj.physics import mckibben
 from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
@@ -31,8 +29,6 @@ HIP_KV = 2.0 * HIP_DRIVE_DAMPING_RATIO * HIP_DRIVE_BANDWIDTH
 
 _ADDRESSES = ("flexor_actuator", "extensor_actuator", "flexor_actadr", "extensor_actadr", "hip_qpos", "knee_qpos",
               "hip_dof", "knee_dof", "hip_actuator", "knee_mass_diag", "hip_mass_diag", "hip_knee_mass")
-_SIZES = {"size_qpos": "qpos", "size_qvel": "qvel", "size_act": "act", "size_ctrl": "ctrl", "size_M": "M",
-          "size_userdata": "userdata"}
 
 
 def valve_words(valves: ValveBank) -> dict[str, float] | None:
@@ -57,11 +53,11 @@ def _probed_valve_words(valves: ValveBank) -> dict[str, float]:
 
 def parameter_words(params: TwinParams, valves: ValveBank, hip: Any, knee_loads: Sequence[Any],
                     indices: KneeIndices | None = None, force_min: float = -1.0e5,
-                    muscle: McKibbenParams | None = None, data: mujoco.MjData | None = None) -> list[float]:
+                    muscle: McKibbenParams | None = None) -> list[float]:
     """The twin's parameter vector.
 
-    Without `indices` and `data` (before compiling) the addresses and sizes are
-    placeholders: the length is what the model must make room for.
+    Without `indices` (before compiling) the addresses are placeholders: the length is
+    what the model must make room for.
     """
     air = params.pneumatics()
     header: dict[str, float] = {
@@ -86,8 +82,6 @@ def parameter_words(params: TwinParams, valves: ValveBank, hip: Any, knee_loads:
             "knee_dof": indices.knee_dof, "hip_actuator": indices.hip_actuator,
             "knee_mass_diag": indices.knee_mass_diag, "hip_mass_diag": indices.hip_mass_diag,
             "hip_knee_mass": indices.hip_knee_mass})
-    header.update({word: (-1.0 if data is None else float(getattr(data, field).size))
-                   for word, field in _SIZES.items()})
     return layout.parameter_vector(header, layout.hip_record(hip), layout.load_records(knee_loads))
 
 
