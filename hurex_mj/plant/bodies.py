@@ -4,9 +4,10 @@ Both backends run these bodies. The Python backend (:mod:`hurex_mj.plant.callbac
 them as they are, with the twin's parameter vector as a list of floats and the mjData
 fields as numpy views (``d.act``, ``d.userdata``, ...); the native backend
 (:mod:`hurex_mj.plant.native_impl`) compiles the same source with numba
-(``register_jitable``) and calls it with arrays viewing the raw mjData memory. So a
-muscle law, a plant fault or the hip drive is one piece of code, and the backends agree
-bit for bit because they perform the same float operations in the same order.
+(``register_jitable``) and calls it with typed pointers into the raw mjData memory, which
+index like arrays. So a muscle law, a plant fault or the hip drive is one piece of code,
+and the backends agree bit for bit because they perform the same float operations in the
+same order.
 
 Arguments: `p` the parameter vector (:data:`hurex_mj.plant.layout.W` names its words),
 `pma` 0 (flexor) or 1 (extensor), `i` the PMA's actuator id, and 1-D float arrays named

@@ -28,7 +28,7 @@ class Constant(RecordedTrajectory):
     angle: float = 0.0
 
     def native_record(self) -> tuple[float, ...]:
-        """This trajectory for the compiled control callback (:mod:`hurex_mj.plant.layout`)."""
+        """This trajectory's record (:mod:`hurex_mj.plant.records`), which ``state`` evaluates."""
         return (HIP_CONSTANT, self.angle)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:

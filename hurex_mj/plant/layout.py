@@ -61,8 +61,7 @@ _NAMES = (
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
     # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL, read by hurex_mj.plant.bodies' muscle seam), the
-    # pressure's offset in a PMA's act, and
-    # the physical law's constants in the field order of McKibbenParams
+    # pressure's offset in a PMA's act, and the physical law's constants in the field order of McKibbenParams
     "muscle", "pressure_offset", *(f"mk_{f.name}" for f in dataclasses.fields(McKibbenParams)),
 )
 #: Index of every named word of the parameter vector (``W.supply_pa`` ...; a namedtuple, so

@@ -6,7 +6,8 @@ offsets (:mod:`hurex_mj.plant.native_struct`) written into its source, and compi
 captured, so the module's file name carries a hash of everything the compiled code
 depends on: the MuJoCo and numba versions, the offsets, and the source of
 :mod:`~hurex_mj.plant.native_impl` and the modules it compiles (the bodies, the records,
-the layout, the pneumatic kernel, the physical muscle). An upgrade of any of them compiles afresh.
+the layout, the pneumatic kernel, the physical muscle). An upgrade of any of them
+compiles afresh.
 
 The cache folder is ``$HUREX_MJ_CACHE_DIR``, else ``$XDG_CACHE_HOME/hurex_mj``, else
 ``~/.cache/hurex_mj``; when none can be written, a temporary folder (compiled every process).
@@ -93,8 +94,8 @@ def cache_folder() -> Path:
 
 #: The source files the compiled callbacks are made of, relative to the hurex_mj package.
 _SOURCES = ("plant/native_impl.py", "plant/native_memory.py", "plant/bodies.py", "plant/records.py",
-            "plant/native_struct.py", "plant/layout.py", "physics/pneumatic_kernel.py", "physics/mckibben.py", "core/units.py",
-            "core/interpolation.py")
+            "plant/native_struct.py", "plant/layout.py", "physics/pneumatic_kernel.py", "physics/mckibben.py",
+            "core/units.py", "core/interpolation.py")
 _PACKAGE = Path(__file__).resolve().parent.parent
 
 

@@ -222,3 +222,16 @@ def test_foreign_models_see_mujocos_defaults():
         mujoco.mj_forward(other, data)
     assert data.act_dot[0] == 0.0 and data.actuator_force[0] == pytest.approx(0.25)
     assert math.isfinite(twin.knee)
+
+
+def test_the_native_backend_compiles_every_body_the_python_backend_runs():
+    """One source: native_impl registers FUNCTIONS with numba, so each must list every function
+    of the bodies and of the record evaluator (the Python-only helpers aside)."""
+    import inspect
+
+    from hurex_mj.plant import bodies, records
+
+    for module, python_only in ((bodies, set()), (records, {"own_record"})):
+        defined = {f for name, f in vars(module).items() if inspect.isfunction(f) and f.__module__ == module.__name__
+                   and name not in python_only}
+        assert set(module.FUNCTIONS) == defined, module.__name__
