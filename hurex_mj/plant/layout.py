@@ -10,9 +10,10 @@ and every thread (MuJoCo's callbacks are process-wide C globals):
 - ``mjData.userdata`` holds the step bookkeeping that detects a step taken without the
   callbacks (:data:`USERDATA_SIZE` words), so it is per simulation, not per process.
 
-Records are flat float tuples: a kind code, then its parameters. Objects that can run in
-compiled code say so with a ``native_record()`` method; anything else (a user-written
-load) is evaluated by the Python control callback instead.
+Records are flat float tuples: a kind code, then its parameters (evaluated by
+:mod:`hurex_mj.plant.records` on both backends). Objects described by a record say so
+with a ``native_record()`` method; anything else (a user-written load) is evaluated by the
+Python control callback instead. :mod:`hurex_mj.plant.parameters` fills the vector.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from hurex_mj.physics.mckibben import McKibbenParams
 #: at the start of its first custom numeric (tells the callbacks "this model is a twin").
 MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
-LAYOUT_VERSION = 3.0
+LAYOUT_VERSION = 4.0
 NUMERIC_NAME = "hurex_mj"
 #: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
 BACKENDS = ("native", "python")
@@ -50,8 +51,8 @@ _NAMES = (
     "choked", "unchoked", "contraction_at_zero_angle", "timestep",
     # actuator ids and act addresses of the flexor and extensor PMAs
     "flexor_actuator", "extensor_actuator", "flexor_actadr", "extensor_actadr",
-    # valves: full-open inlet/exhaust area (m^2), always-open leak (m^2), stuck duty (NaN: not stuck)
-    "flexor_area", "extensor_area", "flexor_leak", "extensor_leak", "flexor_stuck", "extensor_stuck",
+    # valves: full-open inlet/exhaust area (m^2), always-open leak (m^2); a stuck valve is a fault word
+    "flexor_area", "extensor_area", "flexor_leak", "extensor_leak",
     # qpos / dof / actuator / sparse-M addresses
     "hip_qpos", "knee_qpos", "hip_dof", "knee_dof", "hip_actuator",
     "knee_mass_diag", "hip_mass_diag", "hip_knee_mass",
@@ -59,8 +60,8 @@ _NAMES = (
     "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
-    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL), the pressure's offset in a PMA's act, and
-    # the physical law's constants in the field order of McKibbenParams
+    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL, read by hurex_mj.plant.bodies' muscle seam), the
+    # pressure's offset in a PMA's act, and the physical law's constants in the field order of McKibbenParams
     "muscle", "pressure_offset", *(f"mk_{f.name}" for f in dataclasses.fields(McKibbenParams)),
 )
 #: Index of every named word of the parameter vector (``W.supply_pa`` ...; a namedtuple, so

@@ -1,6 +1,7 @@
 """Raw memory access for the compiled callbacks: numba intrinsics on mjModel/mjData addresses.
 
-Loads and stores of doubles and pointers at byte addresses, acquire/release int64 words
+Loads of doubles and pointers at byte addresses, typed pointers to the doubles an
+mjModel/mjData pointer field points to, acquire/release int64 words
 for the batch's spinning worker, and a call of ``void f(const mjModel*, mjData*)`` by its
 address (MuJoCo's ``mj_step``). Importing this module imports numba.
 """
@@ -12,7 +13,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = numba.njit(cache=True, nogil=True, _nrt=False)
 
 
 @intrinsic
@@ -23,35 +24,25 @@ def _load_f64(typingctx, address):
 
 
 @intrinsic
-def _store_f64(typingctx, address, value):
-    def codegen(context, builder, signature, args):
-        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
-        return context.get_dummy_value()
-    return types.void(types.uint64, types.float64), codegen
-
-
-@intrinsic
 def _load_u64(typingctx, address):
     def codegen(context, builder, signature, args):
         return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
     return types.uint64(types.uint64), codegen
 
 
-@_jit
-def _array(struct, offset):
-    """Address of the first element of the array whose pointer sits at `offset` in the struct."""
-    return _load_u64(struct + numba.uint64(offset))
+@intrinsic
+def _f64_pointer(typingctx, address):
+    """The address as a ``double*``, which compiled code indexes like an array."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+    return types.CPointer(types.float64)(types.uint64), codegen
 
 
 @_jit
-def _get(array, index):
-    return _load_f64(array + numba.uint64(8 * index))
-
-
-@_jit
-def _set(array, index, value):
-    _store_f64(array + numba.uint64(8 * index), value)
-
+def _view(struct, offset):
+    """The doubles the pointer field at `offset` in the struct points to, as a typed pointer
+    (indexed like an array, without bounds or a length)."""
+    return _f64_pointer(_load_u64(struct + numba.uint64(offset)))
 
 
 @intrinsic
@@ -82,5 +73,3 @@ def _call_step(typingctx, function, model, data):
         builder.call(target, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
         return context.get_dummy_value()
     return types.void(types.uint64, types.uint64, types.uint64), codegen
-
-

@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 import hurex_mj
+from hurex_mj.core.units import PA_PER_BAR
 from hurex_mj.plant import layout, native
+from hurex_mj.plant.faults import FaultSchedule, ValveStuckClosed, ValveStuckOpen
 from hurex_mj.plant.native_callbacks import BackendFallbackWarning, choose_backend
 from hurex_mj.plant.native_struct import Offsets, find_offsets
-from hurex_mj.plant.valves import ProportionalValves, StuckValve
+from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
 from hurex_mj.sim.scenario import load_scenario
@@ -119,12 +121,17 @@ def test_each_model_carries_its_own_parameters():
 
 
 def test_stuck_valve_and_leak_agree_with_python():
-    valves = StuckValve(ProportionalValves(2e-6, (1.0, 0.5), (0.0, 3e-7)), pma_index=0, stuck_duty=0.6)
+    """A flexor valve pair stuck at full inlet (the fault words) on a leaking, weakened bank."""
+    valves = ProportionalValves(2e-6, (1.0, 0.5), (0.0, 3e-7))
+    stuck = [ValveStuckOpen(start=0.0, pma="flexor", valve="inlet"),
+             ValveStuckClosed(start=0.0, pma="flexor", valve="exhaust")]
     traces = []
     for backend in ("native", "python"):
         twin = hurex_mj.KneeTwin(valves=valves, backend=backend)
         assert twin.backend == backend
+        FaultSchedule(stuck, twin.params.supply_pressure_bar * PA_PER_BAR).apply_plant(twin, 0.0)
         twin.step((-1.0, 0.4), 0.3)
+        assert twin.pressures_bar[0] > 2.5  # the stuck-open inlet fills against an exhaust command
         traces.append(np.array([*twin.pressures_pa, twin.knee]))
     assert _same(*traces)
 
@@ -139,6 +146,25 @@ def test_a_user_written_load_runs_in_python_with_compiled_actuators():
     for twin in (native_twin, python_twin):
         twin.step((0.0, 0.0), 0.5)
     assert native_twin.knee == python_twin.knee and native_twin.knee > 0.01
+
+
+def test_a_user_written_hip_trajectory_runs_in_python_on_both_backends():
+    """A hip with ``state`` only (no record) gives what the recorded trajectory of the same law gives."""
+    sine = Sine(amplitude=0.2, period=0.8)
+
+    class MyHip:
+        def state(self, t):
+            return sine.state(t)
+
+    knees = []
+    for backend in ("native", "python"):
+        for hip in (sine, MyHip()):
+            twin = hurex_mj.KneeTwin(hip=hip, backend=backend)
+            if backend == "native":
+                assert twin._callbacks.native_control == (hip is sine)
+            twin.step((0.3, -0.3), 0.3)
+            knees.append((twin.knee, twin.hip))
+    assert all(k == knees[0] for k in knees) and abs(knees[0][1]) > 0.01
 
 
 def test_a_subclass_that_changes_the_law_is_not_compiled():
@@ -196,3 +222,16 @@ def test_foreign_models_see_mujocos_defaults():
         mujoco.mj_forward(other, data)
     assert data.act_dot[0] == 0.0 and data.actuator_force[0] == pytest.approx(0.25)
     assert math.isfinite(twin.knee)
+
+
+def test_the_native_backend_compiles_every_body_the_python_backend_runs():
+    """One source: native_impl registers FUNCTIONS with numba, so each must list every function
+    of the bodies and of the record evaluator (the Python-only helpers aside)."""
+    import inspect
+
+    from hurex_mj.plant import bodies, records
+
+    for module, python_only in ((bodies, set()), (records, {"own_record"})):
+        defined = {f for name, f in vars(module).items() if inspect.isfunction(f) and f.__module__ == module.__name__
+                   and name not in python_only}
+        assert set(module.FUNCTIONS) == defined, module.__name__
