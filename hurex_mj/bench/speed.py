@@ -136,7 +136,7 @@ def lockstep(runs: int = 64, seconds: float = 10.0, threads: Sequence[int] = (1,
 _STARTUP = """
 import json, time
 t0 = time.perf_counter()
-from hurex_mj.plant.native import compiled_callbacks
+from hurex_mj.plant.native.entry_points import compiled_callbacks
 compiled = compiled_callbacks()
 print(json.dumps({"seconds": time.perf_counter() - t0}))
 """

@@ -6,7 +6,7 @@ one sub-env per scenario (N scenarios, or one scenario with N parameter sets mad
 ``dataclasses.replace``). Each sub-env is a :class:`hurex_mj.envs.gym_env.KneeGymEnv`
 (its spaces, reward, episode end, seeding and physically-impossible handling are those of
 the module doc there); only the physics calls of one step are batched
-(:class:`hurex_mj.plant.batch.TwinBatch`, ``threads`` threads without the GIL), so
+(:class:`hurex_mj.plant.twin_batch.TwinBatch`, ``threads`` threads without the GIL), so
 sub-env i gives, bit for bit, what a KneeGymEnv with the same scenario, seeds and
 actions gives alone.
 
@@ -55,8 +55,8 @@ except ImportError as exc:  # an optional extra: say which
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.envs.gym_env import OBSERVATION_NAMES, KneeGymEnv, as_array, stack_bounds
-from hurex_mj.plant.batch import TwinBatch
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.plant.twin_batch import TwinBatch
 from hurex_mj.sim import scenario as scenarios
 
 ScenarioLike = str | Path | scenarios.Scenario

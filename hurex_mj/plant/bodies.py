@@ -3,7 +3,7 @@
 Both backends run these bodies. The Python backend (:mod:`hurex_mj.plant.callbacks`) calls
 them as they are, with the twin's parameter vector as a list of floats and the mjData
 fields as numpy views (``d.act``, ``d.userdata``, ...); the native backend
-(:mod:`hurex_mj.plant.native_impl`) compiles the same source with numba
+(:mod:`hurex_mj.plant.native.compiled`) compiles the same source with numba
 (``register_jitable``) and calls it with typed pointers into the raw mjData memory, which
 index like arrays. So a muscle law, a plant fault or the hip drive is one piece of code,
 and the backends agree bit for bit because they perform the same float operations in the

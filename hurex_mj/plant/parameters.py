@@ -2,7 +2,7 @@
 
 Both backends run :mod:`hurex_mj.plant.bodies` on this vector (:mod:`hurex_mj.plant.layout`
 names its words): the Python backend as a list of floats, the native one from the model's
-custom numeric, where :class:`hurex_mj.plant.native_callbacks.NativeCallbacks` writes it.
+custom numeric, where :class:`hurex_mj.plant.native.callbacks.NativeCallbacks` writes it.
 The hip drive's gains are computed here and nowhere else.
 """
 

@@ -48,7 +48,7 @@ from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
 from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, MUSCLES
 from hurex_mj.plant.model import build_mjcf, no_callbacks
-from hurex_mj.plant.native_callbacks import NativeCallbacks, choose_backend
+from hurex_mj.plant.native.callbacks import NativeCallbacks, choose_backend
 from hurex_mj.plant.parameters import parameter_words
 from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite

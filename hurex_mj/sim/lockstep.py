@@ -4,7 +4,7 @@
 :func:`hurex_mj.sim.runner.run` gives for it alone, bit for bit (each twin keeps its own
 state; only the physics calls are batched). With two or more threads the twins are split
 into two groups that alternate: while one group's physics runs on the worker threads
-(spinning in compiled code, never taking the GIL: :class:`hurex_mj.plant.batch.Background`),
+(spinning in compiled code, never taking the GIL: :class:`hurex_mj.plant.twin_batch.Background`),
 this thread runs the other group's sensors, controllers and logs, so the Python work and
 the physics overlap.
 """
@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from hurex_mj.core.fields import InputError
-from hurex_mj.plant.batch import TwinBatch
+from hurex_mj.plant.twin_batch import TwinBatch
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.runner import ClosedLoop
 

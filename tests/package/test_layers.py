@@ -40,9 +40,9 @@ DEFERRED = {
     ("hurex_mj.experiments.runs", "hurex_mj.video"): "video is an optional extra (Pillow, imageio-ffmpeg)",
     ("hurex_mj.experiments.sweep_backends", "hurex_mj.experiments.sweep_lockstep"): "the lockstep group runner "
         "imports the backends' Task and run_task",
-    ("hurex_mj.plant.batch", "hurex_mj.plant.native_impl"): "it imports numba: only when a batch runs in the "
+    ("hurex_mj.plant.twin_batch", "hurex_mj.plant.native.compiled"): "it imports numba: only when a batch runs in the "
                                                              "background",
-    ("hurex_mj.plant.native", "hurex_mj.plant.native_impl"): "it imports numba: only when the native backend runs, "
+    ("hurex_mj.plant.native.entry_points", "hurex_mj.plant.native.compiled"): "it imports numba: only when the native backend runs, "
                                                               "so the Python backend works without numba",
 }
 #: Third-party modules that may be imported inside functions: optional extras.

@@ -13,10 +13,11 @@ import pytest
 
 import hurex_mj
 from hurex_mj.core.units import PA_PER_BAR
-from hurex_mj.plant import layout, native
+from hurex_mj.plant import layout
 from hurex_mj.plant.faults import FaultSchedule, ValveStuckClosed, ValveStuckOpen
-from hurex_mj.plant.native_callbacks import BackendFallbackWarning, choose_backend
-from hurex_mj.plant.native_struct import Offsets, find_offsets
+from hurex_mj.plant.native import entry_points as native
+from hurex_mj.plant.native.callbacks import BackendFallbackWarning, choose_backend
+from hurex_mj.plant.native.offsets import Offsets, find_offsets
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
@@ -188,7 +189,7 @@ def test_a_valve_bank_without_a_compiled_form_falls_back_with_a_warning():
 
 
 def test_without_numba_the_twin_falls_back_with_one_clear_message(monkeypatch):
-    monkeypatch.setattr(hurex_mj.plant.native_callbacks, "numba_missing", lambda: "numba is not installed (test)")
+    monkeypatch.setattr(hurex_mj.plant.native.callbacks, "numba_missing", lambda: "numba is not installed (test)")
     with pytest.warns(BackendFallbackWarning, match="numba is not installed"):
         assert choose_backend("native", ProportionalValves(2e-6)) == "python"
     with pytest.warns(BackendFallbackWarning):
@@ -225,7 +226,7 @@ def test_foreign_models_see_mujocos_defaults():
 
 
 def test_the_native_backend_compiles_every_body_the_python_backend_runs():
-    """One source: native_impl registers FUNCTIONS with numba, so each must list every function
+    """One source: native.compiled registers FUNCTIONS with numba, so each must list every function
     of the bodies and of the record evaluator (the Python-only helpers aside)."""
     import inspect
 

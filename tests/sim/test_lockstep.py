@@ -7,7 +7,7 @@ import pytest
 
 import hurex_mj
 from hurex_mj.core.fields import InputError
-from hurex_mj.plant.batch import TwinBatch
+from hurex_mj.plant.twin_batch import TwinBatch
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
 from hurex_mj.sim.lockstep import LoopSpec, run_lockstep

@@ -24,7 +24,7 @@ from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.hip import Trajectory
 from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.plant.model import KneeIndices
-from hurex_mj.plant.native import call_from_python, compiled_callbacks, numba_missing
+from hurex_mj.plant.native.entry_points import call_from_python, compiled_callbacks, numba_missing
 from hurex_mj.plant.parameters import parameter_words, valve_words
 from hurex_mj.plant.valves import ValveBank
 

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from hurex_mj.core.fields import FieldError, InputError
-from hurex_mj.plant.native import address, native_stepper
+from hurex_mj.plant.native.entry_points import address, native_stepper
 from hurex_mj.plant.twin import KneeTwin
 
 
@@ -147,7 +147,7 @@ class TwinBatch:
 
 
 class Background:
-    """One worker thread spinning in compiled code (:func:`hurex_mj.plant.native_impl.spin_worker`):
+    """One worker thread spinning in compiled code (:func:`hurex_mj.plant.native.compiled.spin_worker`):
     ``start(rows)`` hands it rows to advance, ``wait()`` returns when they are done.
 
     A thread pool hands work over through the GIL, which the thread doing Python work
@@ -156,7 +156,7 @@ class Background:
     """
 
     def __init__(self, batch: TwinBatch) -> None:
-        from hurex_mj.plant.native_impl import spin_worker  # numba, as the batch's stepper
+        from hurex_mj.plant.native.compiled import spin_worker  # numba, as the batch's stepper
 
         self._batch = batch
         self._control = np.zeros(3, dtype=np.int64)

@@ -1,0 +1,1 @@
+"""The native backend: the callback bodies compiled by numba on raw mjModel/mjData memory."""
