@@ -9,15 +9,15 @@ import numpy as np
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_folder, write_text
-from hurex_mj.identification import bench, device, polyfit, report
+from hurex_mj.identification import device, pma_bench, polyfit, report
 from hurex_mj.identification.calibrate import calibrate
 from hurex_mj.physics.pneumatic_kernel import EQ10_NAMES
 
 #: Every option, declared once with unit and range (checked by argparse through field_type).
 SEED = Field("", 0, 2 ** 32 - 1, "numpy.random.Generator seed", integer=True)
 SEEDS = Field("", 1, 20, "repeated identifications, seeds seed .. seed + n - 1", integer=True)
-MUSCLE = Choice(bench.MUSCLES)
-MODE = Choice(bench.MODES)
+MUSCLE = Choice(pma_bench.MUSCLES)
+MODE = Choice(pma_bench.MODES)
 DURATION = Field("s", 5.0, 600.0, "back-driving length")
 
 
@@ -40,13 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _pma(args: argparse.Namespace) -> tuple[str, str]:
     cal = calibrate()
-    data = bench.run_bench(bench.Protocol(mode=args.mode), muscle=args.muscle, seed=args.seed)
+    data = pma_bench.run_bench(pma_bench.Protocol(mode=args.mode), muscle=args.muscle, seed=args.seed)
     table = polyfit.r2_table(data.contraction_pct, data.force_n, data.pressure_bar)
     chosen = polyfit.smallest_order(table, 0.997)
     surface = polyfit.fit(data.contraction_pct, data.force_n, data.pressure_bar, 3, 1)
     text = "\n\n".join([
         f"# PMA bench: {args.muscle} muscle, {args.mode}, seed {args.seed}", cal.summary(),
-        f"{data.pressure_bar.size} readings (protocol: hurex_mj.identification.bench)",
+        f"{data.pressure_bar.size} readings (protocol: hurex_mj.identification.pma_bench)",
         "## R^2 (Table 1 layout)", report.r2_markdown(table),
         f"largest |difference| {np.max(np.abs(table - report.PAPER_TABLE1)):.4f}; smallest order with "
         f"R^2 >= 0.997: {'none' if chosen is None else f'({chosen[0]}, {chosen[1]})'} (paper: (3, 1))",

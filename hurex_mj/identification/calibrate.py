@@ -5,7 +5,7 @@ the bladder terms e1-e3) is fitted, in pressure (bar), to
 
 (a) eq 10 on a grid of its measured range: 0-25 % contraction in 1 % steps, 0-6 bar in
     0.25 bar steps, keeping the points whose eq 10 force lies in (0, `max_force_n`] N
-    (the loads of the bench, :data:`hurex_mj.identification.bench.LOADS_N`);
+    (the loads of the bench, :data:`hurex_mj.identification.pma_bench.LOADS_N`);
 (b) the datasheet point: 6,000 N at 6 bar and 0 % (its force error turned into bar by eq
     10's slope at 0 %, weighted like all the eq 10 points at 0 % together). The 25 %
     maximum contraction is the law's end stop (``max_ratio``), not a fitted point.

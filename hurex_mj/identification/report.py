@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from hurex_mj.identification.bench import BenchData
 from hurex_mj.identification.device import Estimate
+from hurex_mj.identification.pma_bench import BenchData
 from hurex_mj.identification.polyfit import ORDERS, SurfaceFit
 from hurex_mj.physics import pneumatic_kernel as eq10
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hurex_mj.identification import bench, polyfit, report
+from hurex_mj.identification import pma_bench, polyfit, report
 
 pytest.importorskip("scipy")
 
@@ -56,7 +56,7 @@ def test_r2_table_shape_and_monotone_whatever_the_data() -> None:
 
 
 def test_bench_on_eq10_recovers_every_coefficient_within_the_papers_bounds() -> None:
-    data = bench.run_bench(muscle="eq10", seed=3)
+    data = pma_bench.run_bench(muscle="eq10", seed=3)
     fit = polyfit.fit(data.contraction_pct, data.force_n, data.pressure_bar, 3, 1)
     for name, value in fit.as_dict().items():
         _, low, high = report.PAPER_EQ10[name]
@@ -66,7 +66,7 @@ def test_bench_on_eq10_recovers_every_coefficient_within_the_papers_bounds() -> 
 
 
 def test_physical_bench_shows_hysteresis_between_rising_and_falling() -> None:
-    data = bench.run_bench(muscle="physical", seed=0)
+    data = pma_bench.run_bench(muscle="physical", seed=0)
     load = data.set_point == 800.0
     up = data.rising & load
     down = ~data.rising & load
@@ -81,6 +81,6 @@ def test_physical_bench_shows_hysteresis_between_rising_and_falling() -> None:
 
 def test_bench_protocol_is_checked() -> None:
     with pytest.raises(ValueError, match="bench mode"):
-        bench.Protocol(mode="shake")
+        pma_bench.Protocol(mode="shake")
     with pytest.raises(ValueError):
-        bench.run_bench(muscle="rubber")
+        pma_bench.run_bench(muscle="rubber")
