@@ -267,21 +267,3 @@ def event_metrics(log: RunLog) -> dict[str, Any]:
     return {"supervised": bool(log.supervised), "events": events, "event_count": len(events),
             "first_event_s": events[0]["time_s"] if events else math.nan,
             "first_event_cause": events[0]["cause"] if events else ""}
-
-
-def json_safe(record: dict[str, Any]) -> dict[str, Any]:
-    """NaN/inf floats -> None, at any depth (an event's values hold the NaN that tripped
-    it), so the record is strict JSON."""
-    return {k: _json_value(v) for k, v in record.items()}
-
-
-def _json_value(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_value(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_json_value(v) for v in value]
-    if isinstance(value, tuple):
-        return tuple(_json_value(v) for v in value)
-    return value

@@ -37,7 +37,7 @@ def require_pyarrow() -> Any:
 
 
 def rows(records: Iterable[dict[str, Any]], keys: Sequence[str]) -> list[dict[str, Any]]:
-    """Table rows from run files (the records of :mod:`hurex_mj.experiments.sweep_run`)."""
+    """Table rows from run files (the records of :mod:`hurex_mj.experiments.sweep.run`)."""
     table = []
     for record in records:
         error = record.get("error") or {}

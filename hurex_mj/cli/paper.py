@@ -10,18 +10,16 @@ from pathlib import Path
 from hurex_mj.analysis.report import command_line
 from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
-from hurex_mj.core.fields import Choice, Field, FieldError, InputError
+from hurex_mj.core.fields import Choice, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
 from hurex_mj.experiments.sets import SET_CHOICES
-from hurex_mj.experiments.sweep_backends import WorkerDied
-from hurex_mj.experiments.sweep_paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
+from hurex_mj.experiments.sweep.paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
+from hurex_mj.experiments.worker_pool import WORKERS, WorkerDied
 from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.options import FPS, parse_size
 
-#: Worker processes: one per core is the useful most on these machines; 64 bounds a typo.
-WORKERS = Field("", 1, 64, "processes", integer=True)
 #: Fields of the video settings -> the `paper` option that sets them (for error messages).
 VIDEO_OPTIONS = {"size": "--video-size", "fps": "--video-fps"}
 

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from pathlib import Path
-from typing import Any
 
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.core.fields import declared
@@ -33,26 +31,14 @@ def handle(args: argparse.Namespace) -> int:
     settings = SoakSettings(duration=args.duration, seed=args.seed, trace_python=not args.no_tracemalloc)
     result = run_soak(settings)
     print("\n".join(result.lines()))
-    write_json(args.json, _json_safe({
+    write_json(args.json, {
         "settings": dataclasses.asdict(settings), "scenario": result.scenario, "controller": result.controller,
         "simulated_s": result.simulated_s, "wall_s": result.wall_s, "air_balance": result.balance,
         "memory": result.memory, "faults": [{**dataclasses.asdict(f), "detection_s": f.detection_s}
                                             for f in result.faults],
-        "events_outside_faults": result.outside}))
+        "events_outside_faults": result.outside})
     print(f"\nfigures written to {args.json}")
     return EXIT_OK
-
-
-def _json_safe(value: Any) -> Any:
-    """`value` with every non-finite float as null, at any depth: JSON has no NaN (no
-    detection, not a stuck valve, a NaN reading in an event's values)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 COMMAND = Command("soak benchmark: an hour of supervised gait with random faults (air balance, memory, events)",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -46,9 +47,24 @@ def write_text(path: Path | str, text: str) -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def json_safe(value: Any) -> Any:
+    """`value` with every non-finite float (NaN, +-inf) as None, at any depth of dicts,
+    lists and tuples (tuples become lists, as JSON writes them): strict JSON has no NaN,
+    and a metric with nothing to measure (no phase lag, no event, the reading that
+    tripped the supervisor) is NaN."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def write_json(path: Path | str, value: Any) -> Path:
-    """Write `value` as indented JSON (no NaN or infinity) to `path` atomically."""
-    return write_text(path, json.dumps(value, indent=2, allow_nan=False) + "\n")
+    """Write `value` as indented, strict JSON to `path` atomically; every non-finite float
+    is written as null (:func:`json_safe`)."""
+    return write_text(path, json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n")
 
 
 # ---- whole results: a folder or a file is the old one or the complete new one ----

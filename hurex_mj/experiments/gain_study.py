@@ -12,13 +12,12 @@ analysis layer's).
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Mapping, Sequence
 
 from hurex_mj.analysis.claims import noise_induced_deg
 from hurex_mj.analysis.metrics import compute_metrics
 from hurex_mj.controllers import FeedbackGains
+from hurex_mj.experiments.worker_pool import in_order
 from hurex_mj.sim.build import run_scenario
 from hurex_mj.sim.scenario import load_scenario
 
@@ -54,10 +53,7 @@ def run_gain_study(scenarios: Sequence[Any], duration: float | None = None, work
                    scales: Sequence[float] = SCALES) -> list[dict[str, Any]]:
     """Every run of the study (`scenarios`: the loaded nominal, noise and robustness ones)."""
     tasks = [(str(s.source), c, scale, duration) for scale in scales for s in scenarios for c in CONTROLLERS]
-    if workers <= 1:
-        return [run_one(task) for task in tasks]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        return list(pool.map(run_one, tasks))
+    return in_order(run_one, tasks, workers)
 
 
 def summarise(runs: Sequence[Mapping[str, Any]], roles: Mapping[str, str | None]) -> list[dict[str, Any]]:

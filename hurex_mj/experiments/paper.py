@@ -10,24 +10,24 @@
 | `REPORT.md` | tables, targets, figures, videos, parameters, scenario files, versions |
 
 Every file is written atomically: an interrupted or failing run never corrupts files
-already written.
+already written. The runs go to :mod:`hurex_mj.experiments.worker_pool`, and metrics.json
+is rewritten as each run's record comes back, so an interrupted paper keeps every run
+that finished.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence, TextIO
+from typing import Any, Sequence, TextIO
 
 from hurex_mj.analysis import report
 from hurex_mj.analysis.claims import ACCURATE_DEG, ROBUST_DEG
-from hurex_mj.analysis.metrics import json_safe
 from hurex_mj.analysis.plots import plot_gain_study
 from hurex_mj.analysis.records import index_runs
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS
@@ -36,6 +36,7 @@ from hurex_mj.core.files import writable_folder, write_json
 from hurex_mj.experiments import gain_study
 from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_job
 from hurex_mj.experiments.sets import select_scenarios
+from hurex_mj.experiments.worker_pool import as_finished, check_workers
 from hurex_mj.sim.scenario import load_scenario
 
 
@@ -133,6 +134,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     out_dir = Path(out_dir)
     if stream is STDERR:  # looked up now: sys.stderr may have been replaced since import
         stream = sys.stderr
+    workers = check_workers(workers)
     names = select_scenarios(sets, scenarios)
     loaded = [load_scenario(name) for name in names]  # a 0.1 key warns here, once (DeprecatedKeyWarning)
     _reject_name_clashes(loaded)
@@ -151,10 +153,10 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
                        if k in set_names.values())
     _say(stream, f"hurex-mj paper: {len(jobs)} runs ({len(loaded)} scenarios: {counts}; x {len(controllers)} "
                  f"controllers), {workers} worker(s){', with video' if video else ''}, output in {out_dir}")
-    for k, outcome in enumerate(_outcomes(jobs, workers), start=1):
+    for k, outcome in enumerate(as_finished(run_job, jobs, workers), start=1):
         _collect(result, outcome, [s.name for s in loaded], controllers)
         _say(stream, f"[{k}/{len(jobs)}] {_summary(outcome)} (total {time.perf_counter() - tic:.1f} s)")
-        merged = merged_records(earlier, [json_safe(r) for r in result.records])
+        merged = merged_records(earlier, result.records)
         result.kept_earlier = len(merged) - len(result.records)
         write_json(out_dir / "metrics.json", merged)
         write_json(out_dir / "failures.json", result.failures)
@@ -205,16 +207,6 @@ def _run_gain_study(result: PaperResult, loaded: Sequence[Any], duration: float 
     _say(stream, f"gain study: {len(runs) - len(needed)} runs in {time.perf_counter() - tic:.1f} s (the 1x runs are "
                  "the paper's)")
     return True
-
-
-def _outcomes(jobs: list[Job], workers: int) -> Iterable[dict[str, Any]]:
-    if workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            yield run_job(job)
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(processes=min(workers, len(jobs))) as pool:
-        yield from pool.imap_unordered(run_job, jobs)
 
 
 def _collect(result: PaperResult, outcome: dict[str, Any], names: list[str], controllers: Sequence[str]) -> None:

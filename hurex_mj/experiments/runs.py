@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from hurex_mj.analysis import plots
-from hurex_mj.analysis.metrics import compute_metrics, event_metrics, json_safe
 from hurex_mj.analysis.records import controller_label
 from hurex_mj.core.files import atomic_write, replace_folder, staging_folder, write_json
 from hurex_mj.experiments.fault_checks import fault_figures
+from hurex_mj.experiments.record import run_record
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.model import compile_model
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -58,7 +58,7 @@ def write_run(folder: Path | str, log: Any, record: dict[str, Any], title: str, 
     if figures:
         for stem, path in plots.plot_run(log, folder, title, record.get("supply_pressure_bar")).items():
             files[stem] = path.name
-    write_json(folder / files["metrics"], json_safe({**record, "files": files}))
+    write_json(folder / files["metrics"], {**record, "files": files})
     return files
 
 
@@ -145,14 +145,9 @@ def _measure_and_write(scenario: Any, controller: str, out_dir: Path, folder: Pa
         log = info.log
         files["video"] = video_path.name
     wall = time.perf_counter() - tic
-    record = {"set": set_name or scenario.set_name,
-              **compute_metrics(log, scenario.plant.supply_pressure_bar, scenario=scenario.name, controller=controller),
-              "valve_area_max_m2": float(scenario.plant.valve_area_max),
-              **event_metrics(log),
-              "wall_s": wall}
+    record = {**run_record(log, scenario, controller, set_name), "wall_s": wall}
     if scenario.faults:
         record["fault"] = fault_figures(log, scenario)
-    record = {"scenario": record.pop("scenario"), "controller": record.pop("controller"), **record}
     if info is not None:
         record.update({"video_file": files["video"], "video_format": info.format, "video_frames": int(info.frames),
                        "video_fps": float(info.fps), "video_size": f"{info.size[0]}x{info.size[1]}",

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from hurex_mj.analysis.targets import PAPER_CONTROLLERS
 from hurex_mj.core.fields import FieldError, InputError
@@ -74,15 +74,6 @@ def select_scenarios(sets: str | None = None, scenarios: Sequence[str] | None = 
             raise FieldError("scenario", name, ", ".join(allowed),
                              f"scenario {name!r} is not in set {sets!r}; that set has: {', '.join(allowed)}")
     return list(scenarios)
-
-
-def __getattr__(name: str) -> Any:
-    """PAPER_SET and EXTENDED_SET of 0.1, now read from the scenario files' tags."""
-    if name == "PAPER_SET":
-        return paper_set()
-    if name == "EXTENDED_SET":
-        return extended_set()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["SET_CHOICES", "PAPER_CONTROLLERS", "PaperEntry", "paper_set", "extended_set", "set_of", "set_scenarios",

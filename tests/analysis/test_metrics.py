@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from hurex_mj.analysis import metrics
+from hurex_mj.analysis.targets import evaluate_targets
+from hurex_mj.core.files import json_safe
 from hurex_mj.core.units import AIR_DENSITY_NORMAL_KG_M3
-from hurex_mj.experiments import PAPER_SET, evaluate_targets
+from hurex_mj.experiments.sets import paper_set
 from hurex_mj.sim.runlog import RunLog
 
 DT = 0.01
@@ -117,16 +119,16 @@ def test_compute_metrics_is_strict_json_with_every_key():
     for key in ("scenario", "controller", "rmse_deg", "max_abs_error_deg", "phase_lag_s", "air_used_g", "air_used_nl",
                 "valve_reversals", "peak_pressure_bar", "tick_mean_us", "tick_max_us"):
         assert key in record
-    json.dumps(metrics.json_safe(record), allow_nan=False)
+    json.dumps(json_safe(record), allow_nan=False)
     constant = metrics.compute_metrics(make_log(np.zeros(50), np.zeros(50)))
-    assert metrics.json_safe(constant)["phase_lag_s"] is None
+    assert json_safe(constant)["phase_lag_s"] is None
 
 
 # ---- targets ----
 def records(ff_rmse: float = 0.02, pid_rmse: float = 0.2, ff_air: float = 1.0, pid_air: float = 2.0,
             noise_air: float = 1.5, tick: float = 20.0) -> list[dict]:
     out = []
-    for entry in PAPER_SET:
+    for entry in paper_set():
         for controller, rmse, air in (("pid", pid_rmse, pid_air), ("ff_pid", ff_rmse, ff_air)):
             if controller == "ff_pid" and entry.scenario == "sine_position_noise":
                 air = noise_air
@@ -213,7 +215,7 @@ def test_compute_metrics_has_the_saturation_keys():
     assert record["supply_pressure_bar"] == 6.0
     assert record["min_pressure_bar"] == pytest.approx(0.01)
     assert record["scenario"] == "s" and record["controller"] == "c"
-    without = metrics.json_safe(metrics.compute_metrics(log))
+    without = json_safe(metrics.compute_metrics(log))
     assert without["pressure_at_supply_fraction"] is None and without["supply_pressure_bar"] is None
     json.dumps(without, allow_nan=False)
 

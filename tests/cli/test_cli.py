@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from hurex_mj import cli
-from hurex_mj.experiments import EXTENDED_SET, PAPER_CONTROLLERS, PAPER_SET
+from hurex_mj.analysis.targets import PAPER_CONTROLLERS
+from hurex_mj.experiments.sets import extended_set, paper_set
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.scenario import shipped_scenarios
@@ -68,7 +69,7 @@ def test_paper_on_a_tiny_horizon_writes_every_record_and_the_report(tmp_path):
     assert result.returncode == 0, result.stderr
     records = json.loads((out / "metrics.json").read_text())
     pairs = {(r["scenario"], r["controller"]) for r in records}
-    assert pairs == {(e.scenario, c) for e in PAPER_SET for c in PAPER_CONTROLLERS}
+    assert pairs == {(e.scenario, c) for e in paper_set() for c in PAPER_CONTROLLERS}
     for record in records:
         for key in RECORD_KEYS:
             assert key in record
@@ -87,7 +88,7 @@ def test_paper_on_a_tiny_horizon_writes_every_record_and_the_report(tmp_path):
     assert [row["scale"] for row in study["rows"]] == [0.1, 0.25, 0.5, 1.0]
     assert (out / "gain_study.png").is_file()
     assert "## Beyond the paper" not in report
-    for entry in PAPER_SET:
+    for entry in paper_set():
         assert (out / entry.scenario / "comparison.png").is_file()
     assert (out / "saturation_paper.png").is_file()
     assert f"[{len(records)}/{len(records)}]" in result.stderr  # progress, one line per run
@@ -99,7 +100,7 @@ def test_paper_extended_set_has_its_own_section(tmp_path):
     result = hurex("paper", "--set", "extended", "--out", str(out), "--duration", "0.3", "--no-figures")
     assert result.returncode == 0, result.stderr
     records = json.loads((out / "metrics.json").read_text())
-    assert {(r["scenario"], r["controller"]) for r in records} == {(s, c) for s in EXTENDED_SET
+    assert {(r["scenario"], r["controller"]) for r in records} == {(s, c) for s in extended_set()
                                                                    for c in PAPER_CONTROLLERS}
     for record in records:
         for key in RECORD_KEYS:
@@ -372,7 +373,7 @@ def test_bad_duration_option_is_rejected_with_range(capsys):
 @pytest.mark.slow
 def test_full_paper_set_meets_the_targets(tmp_path):
     """The issue's targets on the full-length paper set (see REPORT.md for the numbers)."""
-    from hurex_mj.experiments import evaluate_targets
+    from hurex_mj.analysis.targets import evaluate_targets
 
     out = tmp_path / "paper"
     result = hurex("paper", "--set", "paper", "--out", str(out), "--no-gain-study")

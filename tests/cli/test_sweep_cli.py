@@ -12,7 +12,7 @@ import pytest
 
 from hurex_mj.cli.sweep import with_sweep_schema
 from hurex_mj.core.resources import scenario_dir
-from hurex_mj.experiments.sweep_spec import sweep_dir
+from hurex_mj.experiments.sweep.spec import sweep_dir
 
 SPEC = """
 base = "nominal_sine"

@@ -7,32 +7,32 @@ import json
 import pytest
 
 from hurex_mj.analysis import report
+from hurex_mj.analysis.targets import PAPER_CONTROLLERS
 from hurex_mj.experiments import (
-    EXTENDED_SET,
-    PAPER_CONTROLLERS,
-    PAPER_SET,
     SET_CHOICES,
     PaperResult,
+    extended_set,
+    paper_set,
     select_scenarios,
     set_of,
     set_scenarios,
 )
 from hurex_mj.sim.scenario import load_scenario
 
-PAPER = [e.scenario for e in PAPER_SET]
+PAPER = [e.scenario for e in paper_set()]
 
 
 def test_sets_and_their_order():
     assert set_scenarios("paper") == PAPER
-    assert set_scenarios("extended") == list(EXTENDED_SET)
-    assert set_scenarios("all") == PAPER + list(EXTENDED_SET)  # the paper set first
+    assert set_scenarios("extended") == list(extended_set())
+    assert set_scenarios("all") == PAPER + list(extended_set())  # the paper set first
     assert select_scenarios() == set_scenarios("all")
-    assert set(EXTENDED_SET).isdisjoint(PAPER)
+    assert set(extended_set()).isdisjoint(PAPER)
     assert set_of("nominal_sine") == "paper" and set_of("gait_walking") == "extended" and set_of("mine") == "extended"
 
 
 def test_every_extended_scenario_is_shipped():
-    for name in EXTENDED_SET:
+    for name in extended_set():
         assert load_scenario(name, check_components=False).name == name
 
 
@@ -113,7 +113,7 @@ def synthetic_result(tmp_path, names):
 
 
 def test_report_has_both_sets_and_targets_on_the_paper_set_only(tmp_path):
-    names = PAPER + list(EXTENDED_SET)
+    names = PAPER + list(extended_set())
     scenarios = [load_scenario(n, check_components=False) for n in names]
     text = report.render_report(tmp_path, scenarios, PAPER_CONTROLLERS, synthetic_result(tmp_path, names))
     assert "## Beyond the paper: gait trainer and patient" in text
@@ -130,7 +130,7 @@ def test_report_has_both_sets_and_targets_on_the_paper_set_only(tmp_path):
 
 
 def test_report_of_the_extended_set_alone(tmp_path):
-    names = list(EXTENDED_SET)
+    names = list(extended_set())
     scenarios = [load_scenario(n, check_components=False) for n in names]
     text = report.render_report(tmp_path, scenarios, PAPER_CONTROLLERS, synthetic_result(tmp_path, names))
     assert "## Beyond the paper" in text and "## Targets" not in text

@@ -18,7 +18,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from hurex_mj.analysis import fault_table, plots
-from hurex_mj.analysis.metrics import event_metrics, json_safe
+from hurex_mj.analysis.metrics import event_metrics
+from hurex_mj.core.files import json_safe
 from hurex_mj.experiments.fault_checks import fault_figures, safe_state_duties
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import execute

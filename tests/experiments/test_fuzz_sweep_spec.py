@@ -21,9 +21,9 @@ from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from hurex_mj.core.fields import InputError  # noqa: E402
-from hurex_mj.experiments import sweep_spec as spec_module  # noqa: E402
-from hurex_mj.experiments.sweep_design import build_cases  # noqa: E402
-from hurex_mj.experiments.sweep_spec import SweepError, load_sweep, parse_sweep  # noqa: E402
+from hurex_mj.experiments.sweep import spec as spec_module  # noqa: E402
+from hurex_mj.experiments.sweep.design import build_cases  # noqa: E402
+from hurex_mj.experiments.sweep.spec import SweepError, load_sweep, parse_sweep  # noqa: E402
 
 NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**20, 10**20),
                     st.sampled_from([0, 1, 2, 3, -1, 0.5, 1.5, 1e-6, 5e-5, 1e9, 4294967295, 2**63]))

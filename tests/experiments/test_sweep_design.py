@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hurex_mj.experiments.sweep_design import build_cases, design_points
-from hurex_mj.experiments.sweep_spec import load_sweep
+from hurex_mj.experiments.sweep.design import build_cases, design_points
+from hurex_mj.experiments.sweep.spec import load_sweep
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.sim.scenario import make_controller
 

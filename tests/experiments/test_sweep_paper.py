@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hurex_mj.cli.app import build_parser
-from hurex_mj.experiments.sweep_paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
+from hurex_mj.experiments.sweep.paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
 
 
 def test_the_shipped_sweeps_add_their_summaries_to_the_report(tmp_path: Path) -> None:

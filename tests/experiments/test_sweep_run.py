@@ -15,11 +15,12 @@ import pytest
 
 from hurex_mj.analysis.sweep_table import read_parquet
 from hurex_mj.cli.app import run_command
-from hurex_mj.experiments import sweep_backends
-from hurex_mj.experiments.sweep_backends import LocalBackend, RayBackend, run_group
-from hurex_mj.experiments.sweep_design import design_points
-from hurex_mj.experiments.sweep_run import run_file, run_sweep
-from hurex_mj.experiments.sweep_spec import load_sweep
+from hurex_mj.experiments.sweep import task as sweep_task
+from hurex_mj.experiments.sweep.backends import LocalBackend, RayBackend
+from hurex_mj.experiments.sweep.design import design_points
+from hurex_mj.experiments.sweep.run import run_file, run_sweep
+from hurex_mj.experiments.sweep.spec import load_sweep
+from hurex_mj.experiments.sweep.task import run_group
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 
 GRID = """
@@ -119,14 +120,14 @@ def test_the_same_sweep_on_a_local_ray(tmp_path: Path) -> None:
 
 
 def test_a_case_that_raises_is_recorded_and_the_rest_run(tmp_path: Path, monkeypatch) -> None:
-    real = sweep_backends.run_scenario
+    real = sweep_task.run_scenario
 
     def impossible_for_case_1(scenario, controller, **kwargs):
         if scenario.name == "case-00001":
             raise PhysicallyImpossibleState("the knee left its joint limits (test)")
         return real(scenario, controller, **kwargs)
 
-    monkeypatch.setattr(sweep_backends, "run_scenario", impossible_for_case_1)
+    monkeypatch.setattr(sweep_task, "run_scenario", impossible_for_case_1)
     spec = _spec(tmp_path, GRID)
     result = run_sweep(spec, tmp_path / "out", backend=LocalBackend(workers=1))
     assert (result.ran, result.failed, result.exit_code) == (8, 2, 1)
@@ -137,7 +138,7 @@ def test_a_case_that_raises_is_recorded_and_the_rest_run(tmp_path: Path, monkeyp
     assert "joint limits" in (tmp_path / "out" / "SWEEP.md").read_text(encoding="utf-8")
     # a rerun keeps the failure (deterministic) and runs nothing; --retry-failed runs only those
     assert run_sweep(spec, tmp_path / "out", backend=LocalBackend(workers=1)).ran == 0
-    monkeypatch.setattr(sweep_backends, "run_scenario", real)
+    monkeypatch.setattr(sweep_task, "run_scenario", real)
     again = run_sweep(spec, tmp_path / "out", backend=LocalBackend(workers=1), retry_failed=True)
     assert (again.ran, again.reused, again.failed) == (2, 6, 0)
 

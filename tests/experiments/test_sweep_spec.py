@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from hurex_mj.core.fields import InputError
-from hurex_mj.experiments.sweep_design import build_cases
-from hurex_mj.experiments.sweep_spec import SweepError, load_sweep, parse_sweep, sweep_dir
+from hurex_mj.experiments.sweep.design import build_cases
+from hurex_mj.experiments.sweep.spec import SweepError, load_sweep, parse_sweep, sweep_dir
 
 GOOD = """
 base = "nominal_sine"

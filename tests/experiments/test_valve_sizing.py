@@ -6,9 +6,9 @@ from pathlib import Path
 
 from hurex_mj.analysis.sweep_report import answer
 from hurex_mj.analysis.sweep_table import read_parquet
-from hurex_mj.experiments.sweep_backends import LocalBackend
-from hurex_mj.experiments.sweep_run import run_sweep
-from hurex_mj.experiments.sweep_spec import load_sweep
+from hurex_mj.experiments.sweep.backends import LocalBackend
+from hurex_mj.experiments.sweep.run import run_sweep
+from hurex_mj.experiments.sweep.spec import load_sweep
 
 TINY = """
 base = "gait_walking"

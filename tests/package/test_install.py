@@ -152,7 +152,7 @@ def test_an_uninstalled_checkout_says_so_in_one_line() -> None:
 
 def test_names_of_the_0_1_api_that_moved_still_answer() -> None:
     from hurex_mj.controllers import make_controller
-    from hurex_mj.experiments import SPASTICITY_PAIR, TargetResult, json_safe, write_json, write_text  # noqa: F401
+    from hurex_mj.analysis.report_tables import SPASTICITY_PAIR
     from hurex_mj.video import DEFAULT_SIZE, MAX_FPS, QUALITIES  # noqa: F401
 
     assert SPASTICITY_PAIR == ("gait_spastic", "gait_patient") and MAX_FPS == 120.0

@@ -37,8 +37,6 @@ DEFERRED = {
     ("hurex_mj.cli", "hurex_mj.cli.app"): "MUJOCO_GL must be set before the command tree imports MuJoCo",
     ("hurex_mj.sim.scenario", "hurex_mj.sim.build"): "0.1 alias of the names that moved to sim.build (until 0.3)",
     ("hurex_mj.experiments.runs", "hurex_mj.video"): "video is an optional extra (Pillow, imageio-ffmpeg)",
-    ("hurex_mj.experiments.sweep_backends", "hurex_mj.experiments.sweep_lockstep"): "the lockstep group runner "
-        "imports the backends' Task and run_task",
     ("hurex_mj.plant.batch", "hurex_mj.plant.native_impl"): "it imports numba: only when a batch runs in the "
                                                              "background",
     ("hurex_mj.plant.native", "hurex_mj.plant.native_impl"): "it imports numba: only when the native backend runs, "

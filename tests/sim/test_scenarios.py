@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hurex_mj.core.resources import scenario_dir
-from hurex_mj.experiments import PAPER_SET
+from hurex_mj.experiments.sets import paper_set
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import disturbances as dist
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -38,7 +38,7 @@ def write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
 
 # ---- shipped files ----
 def test_the_paper_set_is_shipped():
-    assert {e.scenario for e in PAPER_SET} <= set(SHIPPED)
+    assert {e.scenario for e in paper_set()} <= set(SHIPPED)
     assert (scenario_dir() / "README.md").is_file()
 
 

@@ -110,7 +110,7 @@ def test_bad_soak_settings_name_the_field():
 
 def test_the_command_prints_the_figures_and_writes_json_without_nan(tmp_path, capsys):
     from hurex_mj.cli.app import run_command
-    from hurex_mj.cli.soak import _json_safe
+    from hurex_mj.core.files import json_safe as _json_safe
 
     out = tmp_path / "soak.json"
     assert run_command(["soak", "--duration", "15", "--no-tracemalloc", "--json", str(out)]) == 0

@@ -29,11 +29,12 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from hurex_mj.analysis import sweep_plots, sweep_report, sweep_table
-from hurex_mj.analysis.metrics import json_safe
 from hurex_mj.core.files import writable_folder, write_json
-from hurex_mj.experiments.sweep_backends import Backend, LocalBackend, Task, WorkerDied
-from hurex_mj.experiments.sweep_design import Case, build_cases
-from hurex_mj.experiments.sweep_spec import SweepSpec
+from hurex_mj.experiments.sweep.backends import Backend, LocalBackend
+from hurex_mj.experiments.sweep.design import Case, build_cases
+from hurex_mj.experiments.sweep.spec import SweepSpec
+from hurex_mj.experiments.sweep.task import Task
+from hurex_mj.experiments.worker_pool import WorkerDied
 
 #: progress(done, failed, total) after every finished run of this invocation.
 Progress = Callable[[int, int, int], None]
@@ -83,8 +84,8 @@ def write_run(out_dir: Path, case: Case, outcome: dict[str, Any]) -> Path:
     """One run's file, atomically: its values, status, error, metrics and supervisor events."""
     record = {"case": outcome["case"], "controller": outcome["controller"], "hash": outcome["hash"],
               "values": case.values, "status": outcome["status"], "wall_s": outcome["wall_s"],
-              "error": outcome.get("error"), "metrics": json_safe(outcome["metrics"]) if "metrics" in outcome else None,
-              "events": [json_safe(e) for e in outcome.get("events", ())]}
+              "error": outcome.get("error"), "metrics": outcome.get("metrics"),
+              "events": list(outcome.get("events", ()))}
     return write_json(run_file(out_dir, outcome["case"], outcome["controller"]), record)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 import hurex_mj
 from hurex_mj.core.fields import Pair
-from hurex_mj.experiments.sweep_spec import Axis, SweepError, SweepSpec
+from hurex_mj.experiments.sweep.spec import Axis, SweepError, SweepSpec
 from hurex_mj.sim import schema
 from hurex_mj.sim.scenario import Scenario, check_buildable, parse
 from hurex_mj.sim.tables import ScenarioError

@@ -13,9 +13,9 @@ from typing import Callable, Sequence
 
 from hurex_mj.analysis.sweep_report import SpecSummary, summary_lines
 from hurex_mj.core.files import write_text
-from hurex_mj.experiments.sweep_backends import LocalBackend
-from hurex_mj.experiments.sweep_run import SweepResult, prepare, run_sweep
-from hurex_mj.experiments.sweep_spec import SweepSpec, load_sweep
+from hurex_mj.experiments.sweep.backends import LocalBackend
+from hurex_mj.experiments.sweep.run import SweepResult, prepare, run_sweep
+from hurex_mj.experiments.sweep.spec import SweepSpec, load_sweep
 
 SHIPPED = ("robustness", "valve_sizing")
 

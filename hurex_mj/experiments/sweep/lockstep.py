@@ -1,10 +1,10 @@
 """The sweep's group runner on the lockstep batch: a group of runs stepped together in one process.
 
-:func:`run_lockstep_group` is a :data:`~hurex_mj.experiments.sweep_backends.GroupRunner`:
+:func:`run_lockstep_group` is a :data:`~hurex_mj.experiments.sweep.task.GroupRunner`:
 it builds every task's twin, controller and reference, runs those that can share a batch
 (native backend, compiled hip and loads, the same controller period) through
 :func:`hurex_mj.sim.batch.run_lockstep`, and the others one by one
-(:func:`~hurex_mj.experiments.sweep_backends.run_task`). Each run gives the metrics it
+(:func:`~hurex_mj.experiments.sweep.task.run_task`). Each run gives the metrics it
 gives alone (the batch is bit-identical per run). ``wall_s`` of a batched run is the
 group's wall time shared equally among its runs.
 """
@@ -12,10 +12,9 @@ group's wall time shared equally among its runs.
 from __future__ import annotations
 
 import time
-import traceback
 from typing import Any, Sequence
 
-from hurex_mj.experiments.sweep_backends import Task, run_metrics, run_task
+from hurex_mj.experiments.sweep.task import Task, failure, run_metrics, run_task
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.batch import LoopSpec, run_lockstep
 from hurex_mj.sim.build import build
@@ -23,12 +22,6 @@ from hurex_mj.sim.build import build
 #: Runs per lockstep group: enough to amortise the per-tick Python overhead, few enough
 #: that an interrupted sweep loses little (each group's outcomes are written as it ends).
 GROUP_SIZE = 16
-
-
-def _failure(exc: BaseException) -> dict[str, Any]:
-    return {"type": type(exc).__name__, "message": str(exc),
-            "physically_impossible": isinstance(exc, PhysicallyImpossibleState),
-            "traceback": "".join(traceback.format_exception(exc))}
 
 
 def _batchable(setup: Any) -> bool:
@@ -46,7 +39,7 @@ def run_lockstep_group(tasks: Sequence[Task], threads: int = 1) -> list[dict[str
             setup = build(task.scenario, task.controller)
         except Exception as exc:  # recorded with the case; the sweep goes on
             outcomes[k] = {"case": task.case_id, "controller": task.controller, "hash": task.identity,
-                           "status": "failed", "error": _failure(exc), "wall_s": 0.0}
+                           "status": "failed", "error": failure(exc), "wall_s": 0.0}
             continue
         if _batchable(setup) and (not batched or
                                   setup.controller.sample_time == batched[0][1].controller.sample_time):
@@ -64,8 +57,8 @@ def run_lockstep_group(tasks: Sequence[Task], threads: int = 1) -> list[dict[str
             if isinstance(log, Exception):
                 if isinstance(log, PhysicallyImpossibleState):
                     log = log.during(task.scenario.name, task.controller, setup.twin.time)
-                outcome.update(status="failed", error=_failure(log))
+                outcome.update(status="failed", error=failure(log))
             else:
-                outcome.update(status="ok", **run_metrics(log, task.scenario))
+                outcome.update(status="ok", **run_metrics(log, task.scenario, task.controller))
             outcomes[k] = outcome
     return outcomes  # type: ignore[return-value]

@@ -3,7 +3,7 @@
 A spec is checked here for its own keys (every one declared below, with unit and range,
 and rendered by :func:`sweep_schema_markdown` into ``scenarios/sweeps/README.md``); the
 cases it generates are then checked with the scenario's own validation, case by case
-(:mod:`hurex_mj.experiments.sweep_design`), before any case runs. Errors are
+(:mod:`hurex_mj.experiments.sweep.design`), before any case runs. Errors are
 :class:`SweepError` s naming the file and the key (``axis[1].high``, ``design.cases``).
 ``load_sweep("robustness")`` finds a shipped spec by name (``scenarios/sweeps/<name>.toml``),
 ``load_sweep("my.toml")`` by path; a base given as a path is relative to the spec file.
@@ -171,7 +171,7 @@ def resolve_sweep(spec: str | Path) -> Path:
 
 def load_sweep(spec: str | Path) -> SweepSpec:
     """Load and check a sweep spec by name or path (its own keys; the cases are checked by
-    :func:`hurex_mj.experiments.sweep_design.build_cases`)."""
+    :func:`hurex_mj.experiments.sweep.design.build_cases`)."""
     path = resolve_sweep(spec)
     try:
         text = path.read_text(encoding="utf-8")
