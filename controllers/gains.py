@@ -18,7 +18,6 @@ reference area the factor is exactly 1.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 from hurex_mj.core.fields import Choice, Field, FieldError, check_declared, declare, declared, defaults
@@ -76,12 +75,6 @@ class FeedbackGains:
         1.0, Field("-", 0.0, 1.0, "chosen: the model's limit holds the cable forces constant, so it is already "
                    "below what the valves give a moving knee", low_open=True),
         "fraction of the model's knee speed limit a shaped reference may use")
-
-    def __getitem__(self, name: str) -> float:
-        """``gains["stiffness"]``, the 0.1 dict interface (until 0.3): use the attribute."""
-        warnings.warn("FeedbackGains is a dataclass: use gains.name instead of gains['name'] (until hurex-mj 0.3)",
-                      DeprecationWarning, stacklevel=2)
-        return getattr(self, name)
 
     def __post_init__(self) -> None:
         check_declared(self)

@@ -5,10 +5,8 @@ The package is split into layers, each importing only those below it::
     core -> physics -> plant -> tasks -> controllers -> sim -> analysis / video -> experiments -> cli
 
 (README "Where things are"). The public names below load on first use, so importing the
-package defines names and nothing else: ``hurex_mj.pma`` and ``hurex_mj.physics`` import
-without MuJoCo. The only other thing this file does is make the 0.1 module paths
-(``hurex_mj.params``, ``hurex_mj.twin``, ...) aliases of their new homes
-(:mod:`hurex_mj._moved`) for one release.
+package defines names and nothing else: ``from hurex_mj import pma`` and
+``hurex_mj.physics`` import without MuJoCo.
 """
 
 from __future__ import annotations
@@ -16,9 +14,8 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
-from hurex_mj import _moved
-
-__version__ = "0.2.0"
+#: The release; equal to pyproject.toml's ``version`` (tests/package/test_install.py checks it).
+__version__ = "0.3.0"
 
 #: Public name -> the module that defines it.
 _LAZY = {
@@ -33,8 +30,6 @@ _LAZY = {
 _MODULES = {"pma": "hurex_mj.physics.pma", "env": "hurex_mj.sim.env"}
 
 __all__ = sorted(_LAZY) + sorted(_MODULES) + ["__version__"]
-
-_moved.install()
 
 
 def __getattr__(name: str) -> Any:

@@ -316,17 +316,5 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
             key="plant.supply_pressure_bar")
 
 
-#: 0.1 names of this module that moved to :mod:`hurex_mj.sim.build` (aliases until 0.3).
-_MOVED_TO_BUILD = ("Setup", "build", "run_scenario")
-
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED_TO_BUILD:
-        from hurex_mj.sim import build  # deferred: build imports this module
-
-        return getattr(build, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = ["Scenario", "ScenarioError", "DeprecatedKeyWarning", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
            "load_scenario", "parse", "tagged", "make_reference", "make_controller", "check_buildable"]

@@ -103,37 +103,31 @@ def test_import_is_side_effect_free() -> None:
     assert out.stdout.split() == ["False", "False"]
 
 
-def test_old_module_paths_are_the_new_modules() -> None:
-    """Every 0.1 path of the flat layout still imports, as the very module that moved."""
-    import importlib
-    import warnings
-
-    from hurex_mj._moved import MOVED
-
-    for old, new in MOVED.items():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)
-            assert importlib.import_module(old) is importlib.import_module(new), old
-
-
-def test_an_old_module_path_warns_with_its_new_home() -> None:
-    code = ("import warnings; warnings.simplefilter('error', DeprecationWarning)\n"
-            "try:\n    import hurex_mj.twin\nexcept DeprecationWarning as w:\n    print(w)\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
-    assert "hurex_mj.twin moved to hurex_mj.plant.twin" in out.stdout
-    code = "from hurex_mj.twin import KneeTwin; from hurex_mj import pma, env; print(KneeTwin.__module__)"
-    out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], cwd="/", capture_output=True, text=True,
+def test_the_0_1_module_paths_are_gone() -> None:
+    """0.3 removed the aliases of the flat 0.1 layout (CHANGELOG.md): an old path is an
+    ImportError, and the public modules are reached from the package."""
+    code = ("import importlib\n"
+            "for old in ('hurex_mj.twin', 'hurex_mj.params', 'hurex_mj.pma', 'hurex_mj.env', 'hurex_mj._moved'):\n"
+            "    try:\n        importlib.import_module(old)\n    except ImportError:\n        print('gone', old)\n"
+            "from hurex_mj import pma, env\n"
+            "print(pma.__name__, env.__name__)\n")
+    out = subprocess.run([sys.executable, "-W", "error", "-c", code], cwd="/", capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == "hurex_mj.plant.twin"
+    lines = out.stdout.splitlines()
+    assert lines[:5] == [f"gone hurex_mj.{name}" for name in ("twin", "params", "pma", "env", "_moved")]
+    assert lines[5].split() == ["hurex_mj.physics.pma", "hurex_mj.sim.env"]
 
 
-def test_the_public_module_paths_do_not_warn() -> None:
-    code = ("import warnings; warnings.simplefilter('error')\n"
-            "import hurex_mj.pma, hurex_mj.env\n"
-            "from hurex_mj import pma\n"
-            "print(hurex_mj.pma.__name__, hurex_mj.env.__name__)")
-    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["hurex_mj.physics.pma", "hurex_mj.sim.env"]
+def test_the_version_is_the_one_of_pyproject() -> None:
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    import tomllib
+
+    assert tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"] == hurex_mj.__version__
+    from importlib.metadata import version
+
+    assert version("hurex-mj") == hurex_mj.__version__
 
 
 def test_an_uninstalled_checkout_says_so_in_one_line() -> None:
@@ -150,12 +144,20 @@ def test_an_uninstalled_checkout_says_so_in_one_line() -> None:
     assert "pip install -e ." in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
 
-def test_names_of_the_0_1_api_that_moved_still_answer() -> None:
-    from hurex_mj.controllers import make_controller
+def test_the_0_1_re_exports_are_gone_and_the_names_have_one_home() -> None:
+    """0.3 removed the 0.1 re-exports (CHANGELOG.md): each name is imported from its module."""
+    import hurex_mj.experiments as experiments
     from hurex_mj.analysis.report_tables import SPASTICITY_PAIR
+    from hurex_mj.controllers import make_controller
     from hurex_mj.video import DEFAULT_SIZE, MAX_FPS, QUALITIES  # noqa: F401
 
     assert SPASTICITY_PAIR == ("gait_spastic", "gait_patient") and MAX_FPS == 120.0
+    for name in ("json_safe", "SPASTICITY_PAIR", "TargetResult", "write_json", "write_text", "PAPER_SET",
+                 "EXTENDED_SET", "evaluate_targets"):
+        assert not hasattr(experiments, name), name
     gains = make_controller("pid").gains
-    with pytest.warns(DeprecationWarning, match="gains.name"):
-        assert gains["stiffness"] == gains.stiffness
+    with pytest.raises(TypeError):
+        gains["stiffness"]  # the 0.1 dict interface: use gains.stiffness
+    import hurex_mj.sim.scenario as scenario
+
+    assert not hasattr(scenario, "run_scenario") and not hasattr(scenario, "build")

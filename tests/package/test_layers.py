@@ -1,7 +1,8 @@
 """The package's shape: one-way layers, no import cycles, no hidden imports, short modules.
 
 Reads the source with ``ast`` (nothing is imported), so it checks every import statement,
-at the top of a module or inside a function:
+at the top of a module or inside a function (a deferred import counts for the layers and
+for the cycles alike):
 
     core -> physics -> plant -> tasks -> controllers -> sim -> analysis | video -> experiments | identification -> cli
 
@@ -29,13 +30,12 @@ LAYERS = {"core": 0, "physics": 1, "plant": 2, "tasks": 3, "controllers": 4, "si
 #: Siblings on one layer that must not import each other.
 SIBLINGS = {frozenset({"analysis", "video"})}
 #: Top-level modules of the package and the layer they sit on (the package entry points).
-TOP_LEVEL = {"hurex_mj": -1, "hurex_mj._moved": -1, "hurex_mj.__main__": 9}
+TOP_LEVEL = {"hurex_mj": -1, "hurex_mj.__main__": 9}
 #: Package data (no code) that the layers do not cover.
 DATA = {"scenarios", "assets"}
 #: (importing module, imported module) -> why the import is deferred into a function.
 DEFERRED = {
     ("hurex_mj.cli", "hurex_mj.cli.app"): "MUJOCO_GL must be set before the command tree imports MuJoCo",
-    ("hurex_mj.sim.scenario", "hurex_mj.sim.build"): "0.1 alias of the names that moved to sim.build (until 0.3)",
     ("hurex_mj.experiments.runs", "hurex_mj.video"): "video is an optional extra (Pillow, imageio-ffmpeg)",
     ("hurex_mj.plant.batch", "hurex_mj.plant.native_impl"): "it imports numba: only when a batch runs in the "
                                                              "background",
@@ -47,13 +47,13 @@ OPTIONAL = {"PIL", "imageio_ffmpeg", "tqdm", "scipy", "numba", "ray", "pyarrow"}
 MAX_LINES = 420
 
 
-def _module_name(path: Path) -> str:
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+def _module_name(path: Path, package: Path = PACKAGE) -> str:
+    parts = path.relative_to(package.parent).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _modules() -> dict[str, Path]:
-    return {_module_name(p): p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts}
+def _modules(package: Path = PACKAGE) -> dict[str, Path]:
+    return {_module_name(p, package): p for p in package.rglob("*.py") if "__pycache__" not in p.parts}
 
 
 def _imports(path: Path, name: str) -> list[tuple[str, int, bool]]:
@@ -90,13 +90,38 @@ def _layer(module: str) -> int | None:
     return LAYERS.get(parts[1])
 
 
-def _graph() -> dict[str, set[str]]:
-    modules = _modules()
-    graph = {}
-    for name, path in modules.items():
-        graph[name] = {target for target, _, _ in _imports(path, name)
-                       if target in modules and target != name and (name, target) not in DEFERRED}
-    return graph
+def _graph(package: Path = PACKAGE) -> dict[str, set[str]]:
+    """Module -> the package's modules it imports, every import counted (deferred ones too:
+    a function-level import closes a cycle as surely as one at the top)."""
+    modules = _modules(package)
+    return {name: {target for target, _, _ in _imports(path, name) if target in modules and target != name}
+            for name, path in modules.items()}
+
+
+def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every import cycle that a depth-first walk of `graph` meets, each as a path that ends
+    where it starts. A package importing its own submodules (to re-export them) is not a
+    cycle: a submodule is imported after its package anyway."""
+    edges = {m: {t for t in ts if not t.startswith(m + ".")} for m, ts in graph.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(node: str) -> None:
+        state[node] = 1
+        stack.append(node)
+        for target in sorted(edges.get(node, ())):
+            if state.get(target) == 1:
+                cycles.append(stack[stack.index(target):] + [target])
+            elif target not in state:
+                visit(target)
+        stack.pop()
+        state[node] = 2
+
+    for module in sorted(edges):
+        if module not in state:
+            visit(module)
+    return cycles
 
 
 def test_every_module_belongs_to_a_layer() -> None:
@@ -121,28 +146,26 @@ def test_imports_point_down_the_layers() -> None:
 
 
 def test_no_import_cycles() -> None:
-    graph = _graph()
-    # Packages import their own submodules to re-export them: that edge is not a cycle.
-    edges = {m: {t for t in ts if not t.startswith(m + ".")} for m, ts in graph.items()}
-    state: dict[str, int] = {}
-    stack: list[str] = []
-    cycles = []
-
-    def visit(node: str) -> None:
-        state[node] = 1
-        stack.append(node)
-        for target in sorted(edges.get(node, ())):
-            if state.get(target) == 1:
-                cycles.append(stack[stack.index(target):] + [target])
-            elif target not in state:
-                visit(target)
-        stack.pop()
-        state[node] = 2
-
-    for module in sorted(edges):
-        if module not in state:
-            visit(module)
+    cycles = find_cycles(_graph())
     assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_the_cycle_check_finds_a_cycle_inside_a_room(tmp_path: Path) -> None:
+    """Two modules of one room, one importing the other at the top and the other importing
+    it back inside a function (the shape sim.build <-> sim.scenario had): a cycle; a package
+    re-exporting its submodules is none."""
+    room = tmp_path / "hurex_mj" / "sim"
+    room.mkdir(parents=True)
+    (tmp_path / "hurex_mj" / "__init__.py").write_text('"""Top."""\n')
+    (room / "__init__.py").write_text('"""Room."""\nfrom hurex_mj.sim import build, scenario\n')
+    (room / "build.py").write_text('"""Build."""\nfrom hurex_mj.sim.scenario import parse\n')
+    (room / "scenario.py").write_text('"""Scenario."""\n\n\ndef parse():\n'
+                                      '    from hurex_mj.sim import build  # deferred\n    return build\n')
+    graph = _graph(tmp_path / "hurex_mj")
+    assert "hurex_mj.sim.build" in graph["hurex_mj.sim.scenario"]  # the deferred import is an edge
+    assert find_cycles(graph) == [["hurex_mj.sim.build", "hurex_mj.sim.scenario", "hurex_mj.sim.build"]]
+    assert find_cycles({"a": {"a.b"}, "a.b": {"a.c"}, "a.c": set()}) == []
+    assert find_cycles({"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}}) == [["a.x", "a.y", "a.z", "a.x"]]
 
 
 def test_no_hidden_imports_but_the_listed_ones() -> None:
