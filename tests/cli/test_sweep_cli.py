@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from hurex_mj.cli.sweep import with_sweep_schema
+from hurex_mj.core.fields import FieldError
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.experiments.sweep.spec import sweep_dir
 
@@ -91,3 +92,37 @@ def test_the_shipped_specs_are_package_data() -> None:
     data = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))
     globs = data["tool"]["setuptools"]["package-data"]["hurex_mj.scenarios"]
     assert "sweeps/*.toml" in globs and "sweeps/*.md" in globs
+
+
+def test_a_registered_backend_is_offered_and_is_the_one_that_runs(tmp_path: Path, monkeypatch, capsys) -> None:
+    """The registry the CLI offers is the one make_backend builds from: a toy backend added
+    in this test alone runs the sweep's tasks (before, a new name silently ran locally)."""
+    from hurex_mj.cli.app import run_command
+    from hurex_mj.experiments.sweep import backends
+    from hurex_mj.experiments.sweep.task import run_group
+
+    ran: list[str] = []
+
+    class ToyBackend:
+        name = "toy"
+
+        def __init__(self, workers: int) -> None:
+            self.workers = workers
+
+        def run(self, tasks):
+            for task in tasks:
+                ran.append(task.case_id)
+                yield from run_group([task])
+
+    monkeypatch.setitem(backends.SWEEP_BACKENDS, "toy", lambda workers, address: ToyBackend(workers))
+    spec = tmp_path / "toy.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    status = run_command(["sweep", str(spec), "--backend", "toy", "--workers", "3", "--duration", "0.2",
+                          "--out", str(tmp_path / "out")])
+    assert status == 0, capsys.readouterr().err
+    assert ran == ["case-00000", "case-00001"]
+    assert "to run on toy (3 workers)" in capsys.readouterr().err
+    assert isinstance(backends.make_backend("toy", 2), ToyBackend)
+    with pytest.raises(FieldError, match="backend = 'slurm' is not allowed; allowed values: local, processes, ray, "
+                                         "toy"):
+        backends.make_backend("slurm", 1)
