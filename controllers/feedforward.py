@@ -35,9 +35,10 @@ sample to second order. The force references of the feedback are the model's for
 the tick itself (what the load cells should read now). Every pneumatic formula comes from
 :mod:`hurex_mj.physics.pneumatic_kernel`; nothing is duplicated here.
 
-Measured on the twin (gait reference, 16 s stride, second stride): knee RMSE 0.0011 deg
-with the hip coupling and the half-sample lead, 0.027 deg without the coupling, 0.0020
-deg without the lead.
+Both refinements matter where the hip moves and the reference is fast: without the hip
+coupling the model misses the two-link torque that MuJoCo's dynamics contain
+(``tests/controllers/test_controllers.py`` compares the model's torque with MuJoCo's inverse
+dynamics on the gait), and without the lead the held duty is half a sample late.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ from hurex_mj.physics.params import TwinParams
 class FeedforwardSettings:
     """The feed-forward path's own settings (the feedback path's are FeedbackGains)."""
 
-    hip_coupling: bool = declare(True, Flag("measured: 25x lower gait RMSE with it (module docstring)"),
+    hip_coupling: bool = declare(True, Flag("the two-link leg's dynamics: eq 1 is written for a fixed thigh (module docstring)"),
                                  "include the hip coupling of the two-link leg that eq 1 leaves out")
     lead: float | None = declare(None, Field("s", 0.0, 0.1, "ten sample times at most"),
                                  "evaluate the model this far ahead (default: half a sample time)")

@@ -2,7 +2,7 @@
 
 Shared by both controllers (the feed-forward controller keeps the baseline's feedback
 exactly, so a comparison isolates the feed-forward). The values were tuned on the twin
-for the issue's targets on the paper's sine (force loop: kp k_f T ~ 0.36 at the
+for the paper set's targets (:mod:`hurex_mj.analysis.targets`) on the paper's sine (force loop: kp k_f T ~ 0.36 at the
 ~3,600 N/s per unit duty of a PMA filling from the 6 bar supply, ~0.13 when exhausting);
 see :mod:`hurex_mj.controllers.impedance_pid` for why each term is there.
 

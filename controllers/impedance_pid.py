@@ -25,20 +25,19 @@ Per tick (100 Hz by default, the paper's CompactRIO), from the sensor readings o
    overshoots by that area's torque over K. Clipped, the integral grows at most
    K_i band per second while the error is large, and any constant error is still removed
    (the clipped error keeps its sign). The price is slower integral action on large slow
-   errors, such as the baseline's on a gait (README, issue #8).
+   errors, such as the baseline's on a gait (README, "Known limitations").
 
    *Why an integral term* (the paper's impedance is a PD, ``integral_gain=0`` gives it):
-   on this plant a PD cannot meet the issue's targets for the +-50 % mass cases and the
-   0.5 deg encoder-noise case at the same time. A model error is a slow torque error
-   (for the mass, Delta G sin(theta) = 0.77 N m at 10 deg), so the error is about that
-   torque over the loop's stiffness at 0.05 Hz; with a PD the stiffness is K, which
-   then has to be >= ~110 N m/rad, and the loop's crossover K/B >= 11 rad/s needs an
-   estimator fast enough to pass the encoder noise into the valves. Measured with the
-   FF+PID on the twin (60 s sine): K = 60 gives 0.48 deg RMSE at -50 % mass; K = 120
-   meets the mass cases (0.25 deg) but gives 0.157 deg RMSE and 5.3x the noiseless air
-   under 0.5 deg noise (with an 8 rad/s estimator it goes unstable at -50 % friction).
-   With K_i the stiffness at 0.05 Hz is |K + K_i / (j w)| = 320 N m/rad while the
-   crossover stays at ~4 rad/s, and every target is met (``DEFAULTS``).
+   on this plant a PD cannot meet the paper set's targets (:mod:`hurex_mj.analysis.targets`)
+   for the +-50 % mass cases and the 0.5 deg encoder-noise case at the same time. A model
+   error is a slow torque error (for the mass, Delta G sin(theta) = 0.77 N m at 10 deg),
+   so the error is about that torque over the loop's stiffness at 0.05 Hz; with a PD the
+   stiffness is K, which then has to be >= ~110 N m/rad, and the loop's crossover
+   K/B >= 11 rad/s needs an estimator fast enough to pass the encoder noise into the
+   valves: a K low enough for the noise case misses the -50 % mass case, one high enough
+   for the mass cases misses the noise case's accuracy and air targets. With K_i the
+   stiffness at 0.05 Hz is |K + K_i / (j w)| = 320 N m/rad while the crossover stays at
+   ~4 rad/s, and the targets are met together (``hurex-mj paper`` checks them).
 3. **Force split (eq 11, corrected).** The paper writes F_di = tau_d / r + F_ni for both
    cables. With the twin's (and the paper's eq 5) torque tau = (F0 - F1) r that gives
    F0 - F1 = 0, i.e. no torque at all, whatever tau_d: the agonist and the antagonist

@@ -19,7 +19,7 @@ ACCURATE_DEG = 0.5
 CLEAR_RATIO = 2.0
 #: "No noticeable performance decrement": a modelling error raises the RMSE by at most this factor.
 NOTICEABLE_RATIO = 1.5
-#: The issue's robustness target for FF+PID under a +-50 % model error, deg RMSE.
+#: The robustness target for FF+PID under a +-50 % model error, deg RMSE (:mod:`hurex_mj.analysis.targets`).
 ROBUST_DEG = 0.3
 
 #: What each of the paper's figures shows (section 5), by the scenario files' `figure` key.

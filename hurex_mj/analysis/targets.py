@@ -1,4 +1,4 @@
-"""The targets of the paper set (issue #3, section 6), checked against run records.
+"""The twin's acceptance targets on the paper set (the paper's section 6 claims as numbers), checked against run records.
 
 A record is the dict of :func:`hurex_mj.analysis.metrics.compute_metrics` plus the run's
 labels; the paper set and each scenario's role come from the scenario files' tags
@@ -36,7 +36,7 @@ def paper_roles() -> dict[str, str]:
 
 def evaluate_targets(records: Sequence[dict[str, Any]], roles: Mapping[str, str | None] | None = None,
                      tick_limit_us: float = 100.0) -> list[TargetResult]:
-    """The issue's targets, checked against the records of the scenarios in `roles`
+    """The acceptance targets, checked against the records of the scenarios in `roles`
     (name -> role tag; default: the shipped paper set, :func:`paper_roles`); records of
     other scenarios, e.g. the extended set, are ignored; missing runs give passed=None."""
     if roles is None:

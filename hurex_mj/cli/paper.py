@@ -54,8 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "on the nominal, noise and +-50 %% runs)")
     parser.add_argument("--sweeps", action="store_true",
                         help="also run the shipped sweeps (scenarios/sweeps: robustness, valve_sizing) into "
-                             "<out>/sweeps/ and add their summaries to REPORT.md (long: about 35 min on 2 cores with "
-                             "today's Python callbacks; resumable)")
+                             "<out>/sweeps/ and add their summaries to REPORT.md (long: the full robustness study; "
+                             "resumable)")
     parser.add_argument("--video", action="store_true",
                         help="also render each run to <out>/<scenario>/<controller>/video.mp4 (each run is "
                              "simulated once, while rendering; needs an OpenGL context: MUJOCO_GL=egl)")

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=field_type(SPECS["seed"], "an integer"), default=0,
                         help=f"seed of the faults and disturbances, {SPECS['seed'].range_text()} (default 0)")
     parser.add_argument("--no-tracemalloc", action="store_true",
-                        help="do not trace the Python heap (about 5x faster; the RSS is still read)")
+                        help="do not trace the Python heap (much faster; the RSS is still read)")
     parser.add_argument("--json", type=output_path, default=Path("out/bench/soak.json"),
                         help="where the figures are written as JSON (default: out/bench/soak.json)")
 

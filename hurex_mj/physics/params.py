@@ -37,19 +37,28 @@ def _param(default: float, unit: str, low: float, high: float, source: str,
 class TwinParams:
     """Physical and numerical parameters of the HuREx knee twin (SI units unless stated)."""
 
-    shank_mass: float = _param(4.0, "kg", 0.0, 50.0, "assumed: shank + foot + device (issue #2)", low_open=True)
-    shank_length: float = _param(0.45, "m", 0.0, 1.0, "assumed: knee to sole (issue #2)", low_open=True)
+    shank_mass: float = _param(4.0, "kg", 0.0, 50.0, "assumed, the paper gives no mass: an adult's shank and foot "
+                               "(about 6 % of body mass, Winter's anthropometric table) with the device's cuff",
+                               low_open=True)
+    shank_length: float = _param(0.45, "m", 0.0, 1.0, "assumed, the paper gives no length: an adult's knee to sole",
+                                 low_open=True)
     knee_friction: float = _param(10.0, "N m s/rad", 0.0, 100.0, "paper eq 3, B = 10")
     gravity: float = _param(9.81, "m/s^2", 0.0, 20.0, "standard gravity")
     thigh_mass: float = _param(7.0, "kg", 0.0, 50.0, "assumed; only changes the hip torque, not the knee", low_open=True)
     thigh_length: float = _param(0.42, "m", 0.0, 1.0, "assumed: hip to knee axis", low_open=True)
     pulley_radius: float = _param(0.02, "m", 0.0, 0.2, "paper eq 6, r = 0.02", low_open=True)
-    initial_contraction: float = _param(0.015, "m", 0.0, 0.075, "x_i of eq 14 (issue #2 default)")
+    initial_contraction: float = _param(0.015, "m", 0.0, 0.075, "x_i of eq 14, chosen (the paper gives none): with "
+                                        "r = 0.02 m a PMA reaches zero contraction at pi/4 + x_i/r = 1.535 rad, "
+                                        "just beyond knee_limit")
     knee_limit: float = _param(1.5, "rad", 0.0, math.pi, "chosen: both PMAs stay within 0-25 % (see assets README)", low_open=True)
     supply_pressure_bar: float = _param(6.0, "bar gauge", 0.0, 6.0, "Festo DMSP-40 maximum operating pressure", low_open=True)
     atmosphere_pa: float = _param(units.ATMOSPHERE_PA, "Pa abs", 50_000.0, 120_000.0, "ISO 2533 standard atmosphere")
-    valve_area_max: float = _param(2.0e-6, "m^2", 0.0, 1.0e-4, "A_v(max) of eq 7 (issue #2 default)", low_open=True)
-    discharge_coefficient: float = _param(0.72, "-", 0.0, 1.0, "C_f of eq 7 (issue #2 default)", low_open=True)
+    valve_area_max: float = _param(2.0e-6, "m^2", 0.0, 1.0e-4, "A_v(max) of eq 7, assumed (the paper gives no "
+                                   "orifice size): a small fast-switching solenoid valve's, 1.6 mm bore; the "
+                                   "valve_sizing sweep shows what depends on it", low_open=True)
+    discharge_coefficient: float = _param(0.72, "-", 0.0, 1.0, "C_f of eq 7, assumed (the paper gives none): a "
+                                          "typical small valve orifice's, between a sharp-edged orifice's 0.61 and "
+                                          "a rounded one's", low_open=True)
     critical_ratio: float = _param(0.528, "-", 0.0, 1.0, "C_r of eq 7; (2/(gamma+1))^(gamma/(gamma-1)) = 0.528 for air", low_open=True, high_open=True)
     gamma: float = _param(1.4, "-", 1.0, 2.0, "ratio of specific heats of air", low_open=True)
     gas_constant: float = _param(287.0, "J/(kg K)", 0.0, 10_000.0, "specific gas constant of air", low_open=True)
@@ -57,11 +66,11 @@ class TwinParams:
     overpressure_margin_bar: float = _param(
         2.0, "bar", 0.0, 10.0,
         "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
-        "state is treated as impossible; a fast co-contracted release reaches +1.5 bar")
+        "state is treated as impossible; above what a fast co-contracted release compresses "
+        "(test_compression_above_supply_follows_model)")
     timestep: float = _param(0.001, "s", 0.0, 0.0025, "chosen by the convergence study (README); at most 2.5 ms: "
-                             "the hip drive's explicit PD (200 rad/s) needs kv dt well below 2 (measured: all 26 "
-                             "shipped runs pass at 2.5 ms, 7 fail at 5 ms); it must also divide the controller's "
-                             "period", low_open=True)
+                             "the hip drive's explicit PD (200 rad/s) needs kv dt well below 2; it must also divide "
+                             "the controller's period", low_open=True)
 
     def __post_init__(self) -> None:
         check_declared(self)  # numpy scalars become plain floats
