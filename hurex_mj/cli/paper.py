@@ -10,18 +10,16 @@ from pathlib import Path
 from hurex_mj.analysis.report import command_line
 from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
-from hurex_mj.core.fields import Choice, Field, FieldError, InputError
+from hurex_mj.core.fields import Choice, FieldError, InputError
 from hurex_mj.experiments.paper import run_paper
 from hurex_mj.experiments.runs import VIDEO_FPS, VIDEO_SIZE, VideoSettings, VideoUnavailable
 from hurex_mj.experiments.sets import SET_CHOICES
-from hurex_mj.experiments.sweep_backends import WorkerDied
-from hurex_mj.experiments.sweep_paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
+from hurex_mj.experiments.sweep.paper import add_to_report, check_shipped_sweeps, report_section, run_shipped_sweeps
+from hurex_mj.experiments.worker_pool import WORKERS, WorkerDied
 from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.options import FPS, parse_size
 
-#: Worker processes: one per core is the useful most on these machines; 64 bounds a typo.
-WORKERS = Field("", 1, 64, "processes", integer=True)
 #: Fields of the video settings -> the `paper` option that sets them (for error messages).
 VIDEO_OPTIONS = {"size": "--video-size", "fps": "--video-fps"}
 
@@ -56,8 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "on the nominal, noise and +-50 %% runs)")
     parser.add_argument("--sweeps", action="store_true",
                         help="also run the shipped sweeps (scenarios/sweeps: robustness, valve_sizing) into "
-                             "<out>/sweeps/ and add their summaries to REPORT.md (long: about 35 min on 2 cores with "
-                             "today's Python callbacks; resumable)")
+                             "<out>/sweeps/ and add their summaries to REPORT.md (long: the full robustness study; "
+                             "resumable)")
     parser.add_argument("--video", action="store_true",
                         help="also render each run to <out>/<scenario>/<controller>/video.mp4 (each run is "
                              "simulated once, while rendering; needs an OpenGL context: MUJOCO_GL=egl)")

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from pathlib import Path
-from typing import Any
 
 from hurex_mj.bench.soak import run_soak
 from hurex_mj.bench.soak_plan import SoakSettings
@@ -23,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=field_type(SPECS["seed"], "an integer"), default=0,
                         help=f"seed of the faults and disturbances, {SPECS['seed'].range_text()} (default 0)")
     parser.add_argument("--no-tracemalloc", action="store_true",
-                        help="do not trace the Python heap (about 5x faster; the RSS is still read)")
+                        help="do not trace the Python heap (much faster; the RSS is still read)")
     parser.add_argument("--json", type=output_path, default=Path("out/bench/soak.json"),
                         help="where the figures are written as JSON (default: out/bench/soak.json)")
 
@@ -33,26 +31,14 @@ def handle(args: argparse.Namespace) -> int:
     settings = SoakSettings(duration=args.duration, seed=args.seed, trace_python=not args.no_tracemalloc)
     result = run_soak(settings)
     print("\n".join(result.lines()))
-    write_json(args.json, _json_safe({
+    write_json(args.json, {
         "settings": dataclasses.asdict(settings), "scenario": result.scenario, "controller": result.controller,
         "simulated_s": result.simulated_s, "wall_s": result.wall_s, "air_balance": result.balance,
         "memory": result.memory, "faults": [{**dataclasses.asdict(f), "detection_s": f.detection_s}
                                             for f in result.faults],
-        "events_outside_faults": result.outside}))
+        "events_outside_faults": result.outside})
     print(f"\nfigures written to {args.json}")
     return EXIT_OK
-
-
-def _json_safe(value: Any) -> Any:
-    """`value` with every non-finite float as null, at any depth: JSON has no NaN (no
-    detection, not a stuck valve, a NaN reading in an event's values)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 COMMAND = Command("soak benchmark: an hour of supervised gait with random faults (air balance, memory, events)",
