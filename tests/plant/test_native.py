@@ -17,7 +17,7 @@ from hurex_mj.plant import layout
 from hurex_mj.plant.faults import FaultSchedule, ValveStuckClosed, ValveStuckOpen
 from hurex_mj.plant.native import entry_points as native
 from hurex_mj.plant.native.callbacks import BackendFallbackWarning, choose_backend
-from hurex_mj.plant.native.offsets import Offsets, find_offsets
+from hurex_mj.plant.native.offsets import Offsets, choose_offset, find_offsets
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim import runner
 from hurex_mj.sim.build import build
@@ -47,6 +47,23 @@ def test_offsets_match_the_headers_shipped_with_mujoco(tmp_path):
     expected = [int(v) for v in subprocess.run([str(tmp_path / "offsets")], capture_output=True, text=True,
                                                check=True).stdout.split()]
     assert list(find_offsets()) == expected
+
+
+def test_a_stray_copy_of_an_address_in_one_probe_does_not_move_the_offset():
+    """The candidates of a failure seen in the suite: one probe's mjData held a stale copy of
+    qpos's address past the pointers (162264), which the last-match rule took; the field is
+    where both probes hold it, the last common candidate (a zero-size array before it shares
+    the address: 160680)."""
+    assert choose_offset("data_qpos", [160680, 160696, 162264], [160680, 160696]) == 160696
+    assert choose_offset("data_qpos", [160680, 160696], [160680, 160696, 161000]) == 160696
+    with pytest.raises(RuntimeError, match="data_qpos is not at one offset common"):
+        choose_offset("data_qpos", [160696], [160704])
+
+
+def test_a_scalar_must_sit_at_exactly_one_common_offset():
+    assert choose_offset("data_time", [8, 160656], [160656, 170000]) == 160656
+    with pytest.raises(RuntimeError, match="data_time"):
+        choose_offset("data_time", [8, 160656], [8, 160656])
 
 
 def _pair(**kwargs):

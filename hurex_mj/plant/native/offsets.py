@@ -3,9 +3,12 @@
 The layout of MuJoCo's C structs changes between versions, so the offsets are never
 hard-coded: each pointer field's offset is where the struct holds the address of the
 matching numpy array (``array.ctypes.data``), each scalar's where it holds a value set
-for the search. Zero-size arrays share the address of the array after them, so the last
-match counts (the arrays are allocated in the order of the struct). Every offset is
-checked on a second, differently sized model before it is used.
+for the search. Every word that matches is a candidate, in two differently sized probe
+models; a field's offset is a candidate common to both. A word elsewhere in the struct
+that happens to hold the same address (a stale copy in an inline buffer) sits at another
+offset in the other probe and drops out. Zero-size arrays share the address of the array
+after them, so of the common candidates of a pointer the last counts (the arrays are
+allocated in the order of the struct); a scalar must have exactly one.
 """
 
 from __future__ import annotations
@@ -86,8 +89,8 @@ _PROBE_TIME = 7.126_354_112_913e5
 
 
 def _candidates(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, list[int]]:
-    """Offsets that may hold each field: for a pointer, the last word holding its array's
-    address; for a scalar, every word holding its value (narrowed over two probes)."""
+    """Offsets that may hold each field: every word holding its array's address (a pointer)
+    or its value (a scalar); :func:`choose_offset` narrows them over two probes."""
     saved = data.time
     data.time = _PROBE_TIME
     try:
@@ -98,8 +101,7 @@ def _candidates(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, list[in
         data.time = saved
     model_wanted = {"numeric_data": model.numeric_data.ctypes.data, "nnumericdata": int(model.nnumericdata)}
     found.update({f"model_{k}": v for k, v in _find(model._address, model_wanted).items()})
-    scalars = {"data_time", "model_nnumericdata"}
-    return {name: (offsets if name in scalars else offsets[-1:]) for name, offsets in found.items()}
+    return found
 
 
 def _probe(numeric_words: int, nuserdata: int) -> mujoco.MjModel:
@@ -118,11 +120,19 @@ def find_offsets() -> Offsets:
     for numeric_words, nuserdata in ((1237, 7), (2_113, 13)):  # counts unlike any other field of a probe
         model = _probe(numeric_words, nuserdata)
         probes.append(_candidates(model, mujoco.MjData(model)))
-    offsets = {}
-    for name in Offsets._fields:
-        common = sorted(set(probes[0][name]) & set(probes[1][name]))
-        if len(common) != 1:
-            raise RuntimeError(f"the MuJoCo {mujoco.__version__} field {name} is not at one offset common to two "
-                               f"models ({probes[0][name]} vs {probes[1][name]}); use backend='python'")
-        offsets[name] = common[0]
-    return Offsets(**offsets)
+    return Offsets(**{name: choose_offset(name, probes[0][name], probes[1][name]) for name in Offsets._fields})
+
+
+#: The fields that are values, not pointers: each must sit at exactly one common offset.
+SCALARS = frozenset({"data_time", "model_nnumericdata"})
+
+
+def choose_offset(name: str, first: list[int], second: list[int]) -> int:
+    """The offset of field `name` from its candidates in two probes: the last common one for
+    a pointer, the only common one for a scalar; RuntimeError when there is none (or, for a
+    scalar, several): the structs are not what this code expects."""
+    common = sorted(set(first) & set(second))
+    if not common or (name in SCALARS and len(common) != 1):
+        raise RuntimeError(f"the MuJoCo {mujoco.__version__} field {name} is not at one offset common to two "
+                           f"models ({first} vs {second}); use backend='python'")
+    return common[-1]
