@@ -21,12 +21,18 @@ PAPER_CONTROLLERS = DEFAULT_CONTROLLERS
 
 @dataclass(frozen=True)
 class TargetResult:
-    """One target: what is required, what was measured, and whether it holds (None: no data)."""
+    """One target: what is required, what was measured, and whether it holds (None: no data).
+
+    ``benchmark`` marks a figure that depends on the machine and its load (the controller's
+    compute time): the report shows its verdict, but on a shared machine it is a benchmark
+    figure, not a property of the twin, so tests do not take it as pass/fail.
+    """
 
     target: str
     required: str
     measured: str
     passed: bool | None
+    benchmark: bool = False
 
 
 def paper_roles() -> dict[str, str]:
@@ -107,10 +113,12 @@ def _noise_air(by: dict, noise: str, nominal: str) -> TargetResult:
 def _tick(records: Sequence[dict[str, Any]], controller: str, limit: float) -> TargetResult:
     ticks = [r["tick_mean_us"] for r in records if r["controller"] == controller]
     if not ticks:
-        return TargetResult(f"{controller}: controller tick (mean per run, worst run)", f"<= {limit:g} us", "missing", None)
+        return TargetResult(f"{controller}: controller tick (mean per run, worst run)", f"<= {limit:g} us", "missing", None,
+                            benchmark=True)
     worst = max(ticks)
     own = [r for r in records if r["controller"] == controller]
     median = max((r["tick_median_us"] for r in own if "tick_median_us" in r), default=math.nan)
     p99 = max(r["tick_p99_us"] for r in own)
     return TargetResult(f"{controller}: controller tick (mean per run, worst run)", f"<= {limit:g} us",
-                        f"{worst:.1f} us (worst run median {median:.1f} us, p99 {p99:.1f} us)", worst <= limit)
+                        f"{worst:.1f} us (worst run median {median:.1f} us, p99 {p99:.1f} us)", worst <= limit,
+                        benchmark=True)
