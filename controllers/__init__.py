@@ -19,7 +19,7 @@ import dataclasses
 
 from hurex_mj.controllers.base import Controller, ReferenceSample
 from hurex_mj.controllers.feedforward import FeedforwardPID, FeedforwardSettings
-from hurex_mj.controllers.gains import DEFAULTS, FeedbackGains
+from hurex_mj.controllers.gains import FeedbackGains
 from hurex_mj.controllers.impedance_pid import ImpedancePID
 from hurex_mj.core.fields import InputError, Spec
 from hurex_mj.physics.params import TwinParams
@@ -65,4 +65,4 @@ def make_controller(name: str, nominal: TwinParams | None = None, **options) -> 
 
 
 __all__ = ["CONTROLLERS", "make_controller", "controller_options", "controller_specs", "controller_fields", "ImpedancePID",
-           "FeedforwardPID", "FeedbackGains", "FeedforwardSettings", "Controller", "ReferenceSample", "DEFAULTS"]
+           "FeedforwardPID", "FeedbackGains", "FeedforwardSettings", "Controller", "ReferenceSample"]

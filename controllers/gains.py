@@ -85,11 +85,6 @@ class FeedbackGains:
                              f"{allowed}: it must exceed min_force")
 
 
-#: The default gains as a plain mapping (0.1 API).
-DEFAULTS = {name: value for name, value in defaults(FeedbackGains).items()
-            if isinstance(value, float) and name != "sample_time"}
-
-
 def gain_names() -> list[str]:
     """Every field of FeedbackGains, in declaration order."""
     return list(declared(FeedbackGains))
@@ -101,5 +96,5 @@ def valve_gain_factor(nominal: TwinParams) -> float:
     return REFERENCE_VALVE_AREA_M2 / float(nominal.valve_area_max)
 
 
-__all__ = ["FeedbackGains", "DEFAULTS", "VELOCITY_SOURCES", "ANTI_WINDUP", "REFERENCE_SHAPING", "gain_names", "REFERENCE_VALVE_AREA_M2",
+__all__ = ["FeedbackGains", "VELOCITY_SOURCES", "ANTI_WINDUP", "REFERENCE_SHAPING", "gain_names", "REFERENCE_VALVE_AREA_M2",
            "valve_gain_factor"]

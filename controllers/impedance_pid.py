@@ -73,7 +73,7 @@ import dataclasses
 
 from hurex_mj.controllers.base import ReferenceSample
 from hurex_mj.controllers.filters import TrackingFilter
-from hurex_mj.controllers.gains import DEFAULTS, VELOCITY_SOURCES, FeedbackGains, gain_names, valve_gain_factor
+from hurex_mj.controllers.gains import VELOCITY_SOURCES, FeedbackGains, gain_names, valve_gain_factor
 from hurex_mj.controllers.pid import PID
 from hurex_mj.controllers.shaping import ReferenceShaper
 from hurex_mj.core.fields import Spec
@@ -216,4 +216,4 @@ class ImpedancePID:
         return u0, u1
 
 
-__all__ = ["ImpedancePID", "FeedbackGains", "DEFAULTS", "split_torque", "split_torque_rate", "VELOCITY_SOURCES"]
+__all__ = ["ImpedancePID", "FeedbackGains", "split_torque", "split_torque_rate", "VELOCITY_SOURCES"]

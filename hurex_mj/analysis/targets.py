@@ -41,9 +41,9 @@ def evaluate_targets(records: Sequence[dict[str, Any]], roles: Mapping[str, str 
     other scenarios, e.g. the extended set, are ignored; missing runs give passed=None."""
     if roles is None:
         roles = paper_roles()
-    elif not isinstance(roles, Mapping):  # 0.1: a list of scenario names, their roles from the tags
-        shipped = paper_roles()
-        roles = {name: shipped.get(name) for name in roles}
+    elif not isinstance(roles, Mapping):
+        raise TypeError(f"roles must be a mapping scenario name -> role tag (e.g. paper_roles() or part of it), got "
+                        f"a {type(roles).__name__}: the 0.1 list of names is no longer read since 0.3 (CHANGELOG.md)")
     roles = dict(roles)
     names = list(roles)
     records = [r for r in records if r["scenario"] in names]

@@ -227,6 +227,11 @@ def test_targets_ignore_records_outside_the_paper_set():
     assert all(r.passed for r in results), [r for r in results if not r.passed]
 
 
+def test_targets_take_roles_as_a_mapping_and_refuse_the_0_1_list_of_names():
+    with pytest.raises(TypeError, match="mapping scenario name -> role.*0.1 list of names.*CHANGELOG.md"):
+        evaluate_targets(records(), ["nominal_sine", "sine_position_noise"])
+
+
 def test_second_half_rmse_leaves_out_the_start_up_transient():
     """A 2 deg error in the first half only: whole-run RMSE sqrt(2), second half 0."""
     n = 1001                                       # t = 0 .. 10 s, midpoint at row 500

@@ -17,7 +17,7 @@ import pytest
 import hurex_mj
 from hurex_mj.controllers import (
     CONTROLLERS,
-    DEFAULTS,
+    FeedbackGains,
     FeedforwardPID,
     ImpedancePID,
     controller_options,
@@ -254,7 +254,7 @@ def paper_contractions(theta):
             P.initial_contraction + P.pulley_radius * (math.pi / 4 - theta))
 
 
-def paper_forces(ref: ReferenceSample, fn, fmin=DEFAULTS["min_force"]):
+def paper_forces(ref: ReferenceSample, fn, fmin=FeedbackGains().min_force):
     """Eq 1 (fixed hip) and the symmetric split, one cable at fmin when the other must carry it all."""
     m, length, r = P.shank_mass, P.shank_length, P.pulley_radius
     tau = (m * length ** 2 / 3 * ref.acceleration + P.knee_friction * ref.velocity
@@ -436,7 +436,7 @@ def test_registry_builds_both_and_rejects_unknown_names_and_options():
     for name in CONTROLLERS:
         ctrl = make_controller(name)
         assert ctrl.sample_time == 0.01
-        assert ctrl.cocontraction_force == DEFAULTS["cocontraction_force"]
+        assert ctrl.cocontraction_force == FeedbackGains().cocontraction_force
     with pytest.raises(ValueError, match="valid names: pid, ff_pid"):
         make_controller("lqr")
     with pytest.raises(ValueError, match="unknown option.*stifness.*valid options: sample_time, stiffness"):
