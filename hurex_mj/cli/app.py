@@ -71,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning (a deprecated scenario key, a video fallback) as one line on stderr."""
+    """A warning (e.g. a video fallback) as one line on stderr."""
     print(f"{PROG}: warning: {message}", file=sys.stderr)
 
 

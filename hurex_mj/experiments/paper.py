@@ -136,7 +136,7 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
         stream = sys.stderr
     workers = check_workers(workers)
     names = select_scenarios(sets, scenarios)
-    loaded = [load_scenario(name) for name in names]  # a 0.1 key warns here, once (DeprecatedKeyWarning)
+    loaded = [load_scenario(name) for name in names]
     _reject_name_clashes(loaded)
     set_names = {s.name: s.set_name for s in loaded}
     loaded = ([s for s in loaded if set_names[s.name] == "paper"]

@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 import time
 import traceback
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -34,7 +33,7 @@ from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.model import compile_model
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import run_scenario
-from hurex_mj.sim.scenario import DeprecatedKeyWarning, load_scenario
+from hurex_mj.sim.scenario import load_scenario
 
 #: Video defaults of ``hurex-mj paper --video`` (small and slow enough to render quickly).
 VIDEO_SIZE = (480, 360)
@@ -178,11 +177,8 @@ def run_job(job: Job) -> dict[str, Any]:
     """Worker entry: never raises; returns {"ok": record} or {"error": ...} with the failure."""
     tic = time.perf_counter()
     try:
-        with warnings.catch_warnings():  # the parent loaded the file first and showed them
-            warnings.simplefilter("ignore", DeprecatedKeyWarning)
-            return {"ok": execute(job.scenario, job.controller, job.out_dir, duration=job.duration,
-                                  figures=job.figures, video=job.video, set_name=job.set_name,
-                                  backend=job.backend)}
+        return {"ok": execute(job.scenario, job.controller, job.out_dir, duration=job.duration,
+                              figures=job.figures, video=job.video, set_name=job.set_name, backend=job.backend)}
     except Exception as exc:  # reported by the parent, which decides the exit status
         return {"error": {"scenario": job.name, "controller": job.controller, "set": job.set_name,
                           "type": type(exc).__name__, "message": str(exc),

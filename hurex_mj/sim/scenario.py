@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import sys
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -50,10 +49,6 @@ TOP_LEVEL_KEYS = ("name", "description", "figure", "tags", "order", "reference",
 FAULT_FOLDER = "faults"
 
 
-class DeprecatedKeyWarning(FutureWarning):
-    """A scenario file uses a 0.1 key name (still read, until 0.3); shown by default."""
-
-
 def _error(exc: FieldError) -> ScenarioError:
     return ScenarioError(str(exc), key=exc.field)
 
@@ -61,8 +56,7 @@ def _error(exc: FieldError) -> ScenarioError:
 @dataclass(frozen=True)
 class Scenario:
     """One validated scenario. Mapping fields are read-only by convention (plain dicts so
-    the object pickles for worker processes). `deprecations` lists the 0.1 keys the file
-    used, with their new names."""
+    the object pickles for worker processes)."""
 
     name: str
     description: str
@@ -82,7 +76,6 @@ class Scenario:
     source: Path | None = None
     text: str = ""
     tags: tuple[str, ...] = ()
-    deprecations: tuple[str, ...] = ()
     order: int = schema.DEFAULT_ORDER
     #: The plant's PMA law (``[plant] muscle``): "eq10" or "physical".
     muscle: str = "eq10"
@@ -163,21 +156,18 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
             check_buildable(scenario)
     except ScenarioError as exc:
         raise exc.in_file(path) from None
-    for note in scenario.deprecations:
-        warnings.warn(f"{path}: {note}", DeprecatedKeyWarning, stacklevel=2)
     return scenario
 
 
 def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | None = None, text: str = "") -> Scenario:
     """Validate a scenario given as a mapping (parsed TOML). Errors name the key, not the file."""
     tables.reject_unknown("top level", data, TOP_LEVEL_KEYS)
-    notes: list[str] = []
     try:
-        nominal = tables.params_table("nominal", tables.table(data, "nominal"), TwinParams(), notes)
+        nominal = tables.params_table("nominal", tables.table(data, "nominal"), TwinParams())
         plant_table = dict(tables.table(data, "plant"))
         muscle = schema.MUSCLE_KEY.read("plant", plant_table.pop("muscle", "eq10"))
-        plant = tables.params_table("plant", plant_table, nominal, notes)
-        kind, options = tables.reference_table(tables.table(data, "reference", required=True), notes)
+        plant = tables.params_table("plant", plant_table, nominal)
+        kind, options = tables.reference_table(tables.table(data, "reference", required=True))
         sensors, sensor_settings = tables.sensors_table(tables.table(data, "sensors"))
         valves = tables.read_keys("valves", tables.table(data, "valves"), schema.VALVE_KEYS)
         run = RunSettings(**tables.read_keys("run", tables.table(data, "run"), schema.run_keys()))
@@ -193,7 +183,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
             disturbances=tables.patient_table(data) + tables.disturbance_tables(data.get("disturbance", [])), run=run,
             controller_options=tables.controller_table(tables.table(data, "controller")),
             faults=tables.fault_tables(data.get("faults", [])), safety=tables.safety_table(tables.table(data, "safety")),
-            source=source, text=text, deprecations=tuple(notes), muscle=muscle)
+            source=source, text=text, muscle=muscle)
     except FieldError as exc:
         raise _error(exc) from None
 
@@ -316,5 +306,5 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
             key="plant.supply_pressure_bar")
 
 
-__all__ = ["Scenario", "ScenarioError", "DeprecatedKeyWarning", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
+__all__ = ["Scenario", "ScenarioError", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
            "load_scenario", "parse", "tagged", "make_reference", "make_controller", "check_buildable"]

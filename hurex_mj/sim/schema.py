@@ -5,9 +5,9 @@ field, one of ``[patient]`` a :class:`~hurex_mj.plant.patient.PatientKnee` field
 ``[[disturbance]]`` a field of its load class, and so on; this module only names them in
 the file's units. The one suffix rule: a key with a physical unit ends in that unit
 (``_s``, ``_deg``, ``_nm``, ``_kg`` ... see :data:`SUFFIXES`), and angles and angular
-speeds are written in degrees in files (rad in the objects). The 0.1 names without unit
-are accepted until 0.3 and reported as deprecated. :func:`schema_markdown` renders the
-tables of ``scenarios/README.md``.
+speeds are written in degrees in files (rad in the objects). A key renamed by that rule is
+in :data:`RENAMED_KEYS`, so that its 0.1 name is an error naming the new key.
+:func:`schema_markdown` renders the tables of ``scenarios/README.md``.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from hurex_mj.plant.layout import BACKENDS, MUSCLES
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim.supervisor import SAFE_STATE_BY_CAUSE, SafetySettings
-from hurex_mj.tasks.references import DEPRECATED_OPTIONS, REFERENCES, reference_defaults, reference_options
+from hurex_mj.tasks.references import REFERENCES, reference_defaults, reference_options
 
 #: Unit of a declared field -> (the key's suffix, factor from the field's unit to the key's).
 SUFFIXES: dict[str, tuple[str, float]] = {
@@ -211,9 +211,26 @@ def param_keys() -> dict[str, Key]:
     return {k.toml: k for k in (key_for(n, s, getattr(TwinParams(), n), docs[n]) for n, s in declared(TwinParams).items())}
 
 
-def deprecated_param_names() -> dict[str, str]:
-    """0.1 [plant] keys (the bare field names) -> their 0.2 keys."""
-    return {k.attribute: k.toml for k in param_keys().values() if k.attribute != k.toml}
+#: [nominal] and [plant] keys of 0.1 (the bare TwinParams field, in the field's own unit) -> the key
+#: they became in 0.2.
+_RENAMED_PARAMS = {
+    "shank_mass": "shank_mass_kg", "shank_length": "shank_length_m", "knee_friction": "knee_friction_nm_s_per_rad",
+    "gravity": "gravity_m_s2", "thigh_mass": "thigh_mass_kg", "thigh_length": "thigh_length_m",
+    "pulley_radius": "pulley_radius_m", "initial_contraction": "initial_contraction_m", "knee_limit": "knee_limit_deg",
+    "valve_area_max": "valve_area_max_m2", "gas_constant": "gas_constant_j_per_kg_k", "temperature": "temperature_k",
+    "timestep": "timestep_s",
+}
+#: The keys renamed in 0.2 by the suffix rule: table (for [reference], with its kind:
+#: "reference.step") -> 0.1 name -> its key. The 0.1 names were read, with a warning, until 0.3; now they are errors that name the
+#: new key (CHANGELOG.md). Not an alias: an old name never loads.
+RENAMED_KEYS: dict[str, dict[str, str]] = {
+    "nominal": _RENAMED_PARAMS, "plant": _RENAMED_PARAMS,
+    "reference.sine": {"period": "period_s"},
+    "reference.step": {"rise_time": "rise_time_s", "start_time": "start_s", "hold": "hold_s"},
+    "reference.chirp": {"start_frequency": "start_frequency_hz", "end_frequency": "end_frequency_hz",
+                        "duration": "duration_s"},
+    "reference.gait": {"stride_period": "stride_period_s"},
+}
 
 
 def reference_keys(kind: str) -> dict[str, Key]:
@@ -251,16 +268,13 @@ def schema_markdown() -> str:
         "`[[disturbance]]`, `[[faults]]`, `[safety]`, `[run]`, `[controller]`, below."]
     rows = ["| kind | options (unit, allowed; default) |", "|---|---|"]
     rows += [f"| `{kind}` | {_options_cell(reference_keys(kind))} |" for kind in REFERENCES]
-    renamed = "; ".join(f"{kind}: " + ", ".join(f"`{a}` -> `{b}`" for a, b in names.items())
-                        for kind, names in DEPRECATED_OPTIONS.items())
     sections += ["### `[reference]`", "`kind` (required) selects the reference; every other key is an option of "
-                 "that kind. Angles relative to the hanging position.", "\n".join(rows),
-                 f"Deprecated 0.1 names, still accepted until 0.3: {renamed}."]
+                 "that kind. Angles relative to the hanging position.", "\n".join(rows)]
     sections += ["### `[nominal]` and `[plant]`", "Every field of `hurex_mj.TwinParams` as an absolute value under "
                  "its unit-suffixed key, or as a factor of the nominal value, `<field>_scale` "
                  f"({SCALE.range_text()}), e.g. `knee_friction_scale = 1.5`; not both for one field. `[nominal]` "
                  "changes the model the controllers are built with; `[plant]` is applied on top and changes only "
-                 "the twin (modelling error). The bare 0.1 names (`knee_friction = 15.0`) are accepted until 0.3. "
+                 "the twin (modelling error). "
                  "`[plant]` also takes `muscle`, the plant's PMA law (the controllers always assume eq 10):",
                  spec_table(_key_rows({MUSCLE_KEY.toml: MUSCLE_KEY})), spec_table(_key_rows(param_keys()))]
     sections += ["### `[sensors]`", spec_table(_key_rows(SENSOR_KEYS))]
@@ -298,5 +312,5 @@ def schema_markdown() -> str:
 
 __all__ = ["Key", "SUFFIXES", "NAME", "TAGS", "ROLES", "ORDER", "DEFAULT_ORDER", "SCALE", "DURATION", "SEED", "SENSOR_KEYS", "VALVE_KEYS",
            "PATIENT_KEYS", "DISTURBANCE_CLASSES", "RunSettings", "run_keys", "param_keys", "reference_keys",
-           "disturbance_keys", "fault_keys", "SAFETY_KEYS", "deprecated_param_names", "schema_markdown", "key_for", "keys_of",
+           "disturbance_keys", "fault_keys", "SAFETY_KEYS", "RENAMED_KEYS", "schema_markdown", "key_for", "keys_of",
            "DEFAULT_DURATION_S"]

@@ -19,7 +19,7 @@ from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.sensors import ChannelSpec, SensorSpec
 from hurex_mj.sim import schema
 from hurex_mj.sim.supervisor import SafetySettings
-from hurex_mj.tasks.references import REFERENCES, renamed_options
+from hurex_mj.tasks.references import REFERENCES
 
 
 class ScenarioError(InputError):
@@ -50,14 +50,28 @@ def table(data: Mapping[str, Any], key: str, required: bool = False) -> dict[str
 def reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str], listing: str | None = None,
                    suggest: Sequence[str] | None = None) -> None:
     """Raise for the first key of `table` not in `allowed`, listing them (or `listing`) and
-    the closest match among `suggest` (default: `allowed`; deprecated names are allowed but
-    never suggested)."""
+    the closest match among `suggest` (default: `allowed`)."""
     unknown = [k for k in table if k not in allowed]
     if unknown:
         close = difflib.get_close_matches(unknown[0], suggest if suggest is not None else allowed, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ScenarioError(f"{where}: unknown key {unknown[0]!r}{hint}; allowed keys: {listing or ', '.join(allowed)}",
                             key=f"{where}.{unknown[0]}")
+
+
+def reject_renamed(where: str, table: Mapping[str, Any], renamed: Mapping[str, str],
+                   units: Mapping[str, tuple[str, str]]) -> None:
+    """Raise for the first key of `table` that is a 0.1 name in `renamed` (a table of
+    :data:`schema.RENAMED_KEYS`), naming the key it became. `units`: new key -> (its unit,
+    the 0.1 key's unit), to say when the value must be converted."""
+    old = next((k for k in table if k in renamed), None)
+    if old is None:
+        return
+    new = renamed[old]
+    unit, old_unit = units.get(new, ("", ""))
+    in_unit = f" (in {unit}, not {old_unit})" if unit != old_unit else (f" (in {unit})" if unit else "")
+    raise ScenarioError(f"{where}.{old} was renamed to {where}.{new}{in_unit}; the 0.1 name is no longer read "
+                        "since 0.3 (CHANGELOG.md)", key=f"{where}.{old}")
 
 
 def read_keys(where: str, table: Mapping[str, Any], keys: Mapping[str, schema.Key]) -> dict[str, Any]:
@@ -72,22 +86,22 @@ def tags_value(value: Any) -> tuple[str, ...]:
 
 # ---- [nominal] / [plant] ----
 
-def params_table(where: str, table: Mapping[str, Any], base: TwinParams, notes: list[str]) -> TwinParams:
+def params_table(where: str, table: Mapping[str, Any], base: TwinParams) -> TwinParams:
     keys = schema.param_keys()
     key_of = {k.attribute: toml for toml, k in keys.items()}
-    old_names = schema.deprecated_param_names()
     scales = {f"{attribute}_scale": attribute for attribute in key_of}
     native = declared(TwinParams)
+    reject_renamed(where, table, schema.RENAMED_KEYS[where],
+                   {toml: (k.spec.unit, native[k.attribute].unit) for toml, k in keys.items()})
     listing = ", ".join(keys) + ", or <field>_scale (a factor of the nominal value) for any field: " + ", ".join(scales)
-    reject_unknown(where, table, tuple(keys) + tuple(scales) + tuple(old_names), listing,
-                   suggest=tuple(keys) + tuple(scales))
+    reject_unknown(where, table, tuple(keys) + tuple(scales), listing)
     changes: dict[str, float] = {}
     for given, value in table.items():
         if given in scales:
             attribute = scales[given]
-            absolute = next((k for k in (key_of[attribute], attribute) if k in table), None)
-            if absolute is not None:
-                raise ScenarioError(f"{where}: give either {absolute} or {given}, not both", key=f"{where}.{given}")
+            if key_of[attribute] in table:
+                raise ScenarioError(f"{where}: give either {key_of[attribute]} or {given}, not both",
+                                    key=f"{where}.{given}")
             factor = schema.SCALE.check(f"{where}.{given}", value)
             changes[attribute] = float(getattr(base, attribute)) * factor
             try:
@@ -96,13 +110,6 @@ def params_table(where: str, table: Mapping[str, Any], base: TwinParams, notes: 
                 raise ScenarioError(f"{where}.{given} = {factor!r} gives {attribute} = {changes[attribute]:g}, "
                                     f"outside its allowed range {native[attribute].range_text()}",
                                     key=f"{where}.{given}") from None
-        elif given in old_names:  # 0.1 name: the value is in the field's own (SI) unit
-            if old_names[given] in table:
-                raise ScenarioError(f"{where}: give either {old_names[given]} or its deprecated name {given}, "
-                                    "not both", key=f"{where}.{given}")
-            notes.append(f"{where}.{given} is deprecated; use {where}.{old_names[given]} (in "
-                         f"{keys[old_names[given]].spec.unit})")
-            changes[given] = native[given].check(f"{where}.{given}", value)
         else:
             changes[keys[given].attribute] = float(keys[given].read(where, value))
     try:
@@ -119,18 +126,16 @@ def plant_changes(nominal: TwinParams, plant: TwinParams) -> dict[str, float]:
 
 # ---- [reference] ----
 
-def reference_table(table: Mapping[str, Any], notes: list[str]) -> tuple[str, dict[str, Any]]:
+def reference_table(table: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     kinds = tuple(REFERENCES)
     if "kind" not in table:
         raise ScenarioError(f"reference.kind is missing; allowed values: {', '.join(kinds)}", key="reference.kind")
     kind = Choice(kinds).check("reference.kind", table["kind"])
-    try:
-        options, renamed = renamed_options(kind, {k: v for k, v in table.items() if k != "kind"})
-    except FieldError as exc:
-        raise ScenarioError(f"reference: {exc}", key=f"reference.{exc.field}") from None
-    notes += [f"reference: {note}" for note in renamed]
-    allowed = tuple(schema.reference_keys(kind))
-    reject_unknown(f"reference (kind {kind!r})", options, ("kind",) + allowed)
+    options = {k: v for k, v in table.items() if k != "kind"}
+    keys = schema.reference_keys(kind)
+    reject_renamed("reference", options, schema.RENAMED_KEYS.get(f"reference.{kind}", {}),
+                   {name: (getattr(k.spec, "unit", ""),) * 2 for name, k in keys.items()})
+    reject_unknown(f"reference (kind {kind!r})", options, ("kind",) + tuple(keys))
     return kind, options
 
 

@@ -20,16 +20,13 @@ Options are declared fields (unit, range, source; the scenario schema's tables c
 them) whose names end in their unit (``_deg``, ``_s``, ``_hz``); angles are in degrees
 (hip as anatomical flexion, knee offsets relative to the hanging position).
 :func:`make_reference` builds one by name; a bad option raises ``ValueError`` naming the
-option, its unit and its allowed range. The 0.1 names without unit (``period``,
-``start_time`` ...) are still accepted there, with a ``DeprecationWarning``, until 0.3.
+option, its unit and its allowed range.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field, fields
-from typing import ClassVar
 
 from hurex_mj.core import conventions
 from hurex_mj.core.fields import Field, FieldError, InputError, check_declared, declare, declared
@@ -81,29 +78,6 @@ def _check_knee_range(kind: str, low: float, high: float) -> None:
                          f"the twin's knee range {allowed}: reduce the amplitude or the offset")
 
 
-def _accepts_old_names(cls: type) -> type:
-    """Let the constructor take the 0.1 option names too (with a DeprecationWarning), until 0.3."""
-    init = cls.__init__
-
-    def __init__(self, *args, **options):
-        options, notes = renamed_options(cls.kind, options)
-        for note in notes:
-            warnings.warn(note, DeprecationWarning, stacklevel=2)
-        init(self, *args, **options)
-
-    __init__.__doc__, __init__.__wrapped__ = init.__doc__, init
-    cls.__init__ = __init__
-    return cls
-
-#: 0.1 option names -> their unit-suffixed 0.2 names (accepted until 0.3).
-DEPRECATED_OPTIONS = {
-    "sine": {"period": "period_s"},
-    "step": {"rise_time": "rise_time_s", "start_time": "start_s", "hold": "hold_s"},
-    "chirp": {"start_frequency": "start_frequency_hz", "end_frequency": "end_frequency_hz", "duration": "duration_s"},
-    "gait": {"stride_period": "stride_period_s"},
-}
-
-
 def reference_options(kind: str) -> dict[str, object]:
     """Option name -> spec of reference `kind` (ValueError for an unknown kind)."""
     return declared(_lookup(kind))
@@ -112,21 +86,6 @@ def reference_options(kind: str) -> dict[str, object]:
 def reference_defaults(kind: str) -> dict[str, object]:
     """Option name -> default of reference `kind`."""
     return {f.name: f.default for f in fields(_lookup(kind)) if f.init}
-
-
-def renamed_options(kind: str, options: dict[str, object]) -> tuple[dict[str, object], list[str]]:
-    """`options` with the 0.1 names replaced by their 0.2 names, and one note per rename."""
-    renames = DEPRECATED_OPTIONS.get(kind, {})
-    result, notes = {}, []
-    for name, value in options.items():
-        new = renames.get(name)
-        if new is not None:
-            if new in options:
-                raise FieldError(name, value, new, f"give either {new} or its deprecated name {name}, not both")
-            notes.append(f"reference option {name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)")
-            name = new
-        result[name] = value
-    return result, notes
 
 
 def _lookup(kind: str) -> type:
@@ -141,17 +100,6 @@ class _Reference:
 
     knee: object
     hip: object
-    #: The kind's name in :data:`REFERENCES` (for its 0.1 option names).
-    kind: ClassVar[str] = ""
-
-    def __getattr__(self, name: str) -> object:
-        """The 0.1 attribute names (``period``, ``stride_period`` ...), until 0.3."""
-        new = DEPRECATED_OPTIONS.get(type(self).kind, {}).get(name)
-        if new is None:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        warnings.warn(f"{name!r} is deprecated; use {new!r} (removed in hurex-mj 0.3)", DeprecationWarning,
-                      stacklevel=2)
-        return getattr(self, new)
 
     def sample(self, t: float) -> ReferenceSample:
         angle, velocity, acceleration, jerk = self.knee.derivatives(t)
@@ -177,7 +125,6 @@ class _Reference:
         return centre, amplitude
 
 
-@_accepts_old_names
 @dataclass(frozen=True)
 class SineReference(_Reference):
     """theta_k = hanging + offset + A sin(2 pi t / period + phase), hip held still.
@@ -185,8 +132,6 @@ class SineReference(_Reference):
     The paper's experiment (section 5): 10 deg amplitude, 20 s period, three cycles,
     about the hanging position (theta_k + theta_h = 0).
     """
-
-    kind: ClassVar[str] = "sine"
 
     amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude (paper section 5: 10 deg)")
     period_s: float = declare(20.0, _LENGTH, "period (paper section 5: 20 s)")
@@ -207,14 +152,11 @@ class SineReference(_Reference):
         return self.cycles * self.period_s
 
 
-@_accepts_old_names
 @dataclass(frozen=True)
 class StepReference(_Reference):
     """A smoothed step of the knee: from `initial_deg` to `initial_deg + amplitude_deg`
     (both relative to hanging), starting at `start_s`, rising in `rise_time_s` (C3
     polynomial, see :class:`~hurex_mj.tasks.trajectories.SmoothStep`), then held for `hold_s`."""
-
-    kind: ClassVar[str] = "step"
 
     amplitude_deg: float = declare(10.0, Field("deg", -80.0, 80.0, "within the knee's joint limit"), "step height")
     rise_time_s: float = declare(0.5, Field("s", 0.0, 60.0, low_open=True), "rise time of the C3 step")
@@ -237,13 +179,10 @@ class StepReference(_Reference):
         return self.start_s + self.rise_time_s + self.hold_s
 
 
-@_accepts_old_names
 @dataclass(frozen=True)
 class ChirpReference(_Reference):
     """A linear chirp of the knee about hanging + `offset_deg`: `amplitude_deg`, frequency
     from `start_frequency_hz` to `end_frequency_hz` over `duration_s`; hip held still."""
-
-    kind: ClassVar[str] = "chirp"
 
     amplitude_deg: float = declare(10.0, _AMPLITUDE, "amplitude")
     start_frequency_hz: float = declare(0.05, Field("Hz", 0.0, 10.0), "frequency at t = 0")
@@ -264,7 +203,6 @@ class ChirpReference(_Reference):
         return self.duration_s
 
 
-@_accepts_old_names
 @dataclass(frozen=True)
 class GaitReference(_Reference):
     """Hip and knee of the measured mean gait (Olshen et al. 1989, see :mod:`hurex_mj.tasks.gait`).
@@ -274,8 +212,6 @@ class GaitReference(_Reference):
     to the twin's convention by :mod:`hurex_mj.core.conventions`. `knee_scale` scales the
     knee excursion about its mean (1 = the measured gait), for gentler exercises.
     """
-
-    kind: ClassVar[str] = "gait"
 
     stride_period_s: float = declare(1.1, Field("s", 0.5, 60.0, "walking (about 1.1 s) to the slow trainer"),
                                      "stride period")
@@ -309,9 +245,6 @@ def make_reference(kind: str, **options) -> _Reference:
     Unknown kinds and unknown options raise ``ValueError`` listing the valid ones.
     """
     cls = _lookup(kind)
-    options, notes = renamed_options(kind, options)
-    for note in notes:
-        warnings.warn(note, DeprecationWarning, stacklevel=2)
     valid = list(reference_options(kind))
     unknown = sorted(set(options) - set(valid))
     if unknown:
@@ -321,5 +254,4 @@ def make_reference(kind: str, **options) -> _Reference:
 
 
 __all__ = ["ReferenceSample", "SineReference", "StepReference", "ChirpReference", "GaitReference", "SmoothStep",
-           "Chirp", "REFERENCES", "DEPRECATED_OPTIONS", "make_reference", "reference_options", "reference_defaults",
-           "renamed_options", "KNEE_LIMIT"]
+           "Chirp", "REFERENCES", "make_reference", "reference_options", "reference_defaults", "KNEE_LIMIT"]

@@ -256,7 +256,10 @@ def test_paper_video_impossible_state_keeps_the_partial_video_and_exits_3(gl, tm
 BAD_FILES = [
     ("unknown key", "[sensors]\nknee_noise = 0.5\n", ["sensors", "knee_noise", "allowed keys", "knee_noise_deg"]),
     ("out of range", "[sensors]\nknee_noise_deg = 20.0\n", ["sensors.knee_noise_deg", "20", "[0, 10] deg"]),
-    ("plant out of range", "[plant]\nknee_friction = 500.0\n", ["plant.knee_friction", "[0, 100] N m s/rad"]),
+    ("plant out of range", "[plant]\nknee_friction_nm_s_per_rad = 500.0\n",
+     ["plant.knee_friction_nm_s_per_rad", "[0, 100] N m s/rad"]),
+    ("0.1 key", "[plant]\nknee_friction = 5.0\n",
+     ["plant.knee_friction was renamed to plant.knee_friction_nm_s_per_rad", "no longer read since 0.3", "CHANGELOG.md"]),
 ]
 
 
@@ -339,6 +342,12 @@ def test_scenarios_validates_files(tmp_path, capsys):
     bad.write_text('[reference]\nkind = "sine"\n[run]\nseed = -3\n')
     assert cli.main(["scenarios", str(bad)]) == cli.EXIT_BAD_INPUT
     assert "run.seed" in capsys.readouterr().err
+    old = tmp_path / "old.toml"
+    old.write_text('[reference]\nkind = "step"\nstart_time = 2.0\n')
+    assert cli.main(["scenarios", str(old)]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("hurex-mj: error:")
+    assert "reference.start_time was renamed to reference.start_s" in err and "CHANGELOG.md" in err
 
 
 def test_params_prints_every_field(capsys):

@@ -14,8 +14,9 @@ from hurex_mj.experiments.sets import paper_set
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import disturbances as dist
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.sim import schema
 from hurex_mj.sim.build import build, run_scenario
-from hurex_mj.sim.scenario import DeprecatedKeyWarning, ScenarioError, load_scenario, resolve, shipped_scenarios
+from hurex_mj.sim.scenario import ScenarioError, load_scenario, resolve, shipped_scenarios
 
 SHIPPED = [p.stem for p in shipped_scenarios()]
 SHORT = 0.3  # s, the fast suite's horizon
@@ -153,13 +154,13 @@ def test_physically_impossible_state_names_scenario_controller_and_time(monkeypa
 BAD = [
     ("unknown top-level key", MINIMAL + "colour = 'red'\n", ["colour", "allowed keys", "reference"]),
     ("unknown plant key", MINIMAL + "[plant]\nshank_mas = 5.0\n", ["plant", "shank_mas", "allowed keys", "shank_mass"]),
-    ("plant out of range", MINIMAL + "[plant]\nshank_mass = 80.0\n", ["plant.shank_mass", "80", "(0, 50] kg"]),
+    ("plant out of range", MINIMAL + "[plant]\nshank_mass_kg = 80.0\n", ["plant.shank_mass_kg", "80", "(0, 50] kg"]),
     ("plant scale out of range", MINIMAL + "[plant]\nshank_length_scale = 5.0\n",
      ["plant.shank_length_scale", "gives shank_length = 2.25", "(0, 1] m"]),
     ("scale factor out of range", MINIMAL + "[plant]\nknee_friction_scale = -1.0\n",
      ["plant.knee_friction_scale", "(0, 10]"]),
-    ("both value and scale", MINIMAL + "[plant]\nshank_mass = 5.0\nshank_mass_scale = 1.5\n",
-     ["shank_mass", "not both"]),
+    ("both value and scale", MINIMAL + "[plant]\nshank_mass_kg = 5.0\nshank_mass_scale = 1.5\n",
+     ["shank_mass_kg", "shank_mass_scale", "not both"]),
     ("unknown sensor key", MINIMAL + "[sensors]\nknee_noise = 0.5\n", ["sensors", "knee_noise", "knee_noise_deg"]),
     ("sensor noise out of range", MINIMAL + "[sensors]\nknee_noise_deg = 20.0\n",
      ["sensors.knee_noise_deg", "20", "[0, 10] deg"]),
@@ -209,18 +210,7 @@ def test_scenario_error_is_a_value_error():
     assert issubclass(ScenarioError, ValueError)
 
 
-# ---- 0.1 key names: accepted for one release, reported, same result ----
-OLD_KEYS = """description = "0.1 names"
-[reference]
-kind = "step"
-amplitude_deg = 5.0
-rise_time = 0.4
-start_time = 0.5
-hold = 1.0
-[plant]
-shank_mass = 5.0
-knee_limit = 1.2
-"""
+# ---- 0.1 key names: read until 0.3, now an error naming the new key ----
 NEW_KEYS = """description = "0.2 names"
 [reference]
 kind = "step"
@@ -232,26 +222,53 @@ hold_s = 1.0
 shank_mass_kg = 5.0
 knee_limit_deg = 68.75493541569878
 """
+OLD_KEYS = [  # (the key as the 0.1 file wrote it, the new key as given, the message's unit note, section)
+    ("plant.shank_mass", "shank_mass_kg = 5.0", "plant.shank_mass_kg (in kg)", "[plant]"),
+    ("plant.knee_limit", "knee_limit_deg = 68.75493541569878", "plant.knee_limit_deg (in deg, not rad)", "[plant]"),
+    ("nominal.timestep", None, "nominal.timestep_s (in s)", "[nominal]"),
+    ("reference.rise_time", "rise_time_s = 0.4", "reference.rise_time_s (in s)", "[reference]"),
+    ("reference.start_time", "start_s = 0.5", "reference.start_s (in s)", "[reference]"),
+    ("reference.hold", "hold_s = 1.0", "reference.hold_s (in s)", "[reference]"),
+]
 
 
-def test_deprecated_keys_load_to_the_same_scenario_and_are_reported(tmp_path):
-    with pytest.warns(DeprecatedKeyWarning, match="rise_time"):
-        old = load_scenario(write(tmp_path, OLD_KEYS, "old.toml"))
+def test_the_new_keys_load(tmp_path):
     new = load_scenario(write(tmp_path, NEW_KEYS, "new.toml"))
-    assert old.reference_options == new.reference_options
-    assert old.plant.shank_mass == new.plant.shank_mass == 5.0
-    assert old.plant.knee_limit == pytest.approx(new.plant.knee_limit, rel=1e-15)  # 1.2 rad given in degrees
-    assert new.deprecations == ()
-    joined = " ".join(old.deprecations)
-    for old_name, new_name in (("rise_time", "rise_time_s"), ("start_time", "start_s"), ("hold", "hold_s"),
-                               ("plant.shank_mass", "plant.shank_mass_kg"), ("plant.knee_limit", "knee_limit_deg")):
-        assert old_name in joined and new_name in joined, (old_name, joined)
+    assert new.reference_options == {"amplitude_deg": 5.0, "rise_time_s": 0.4, "start_s": 0.5, "hold_s": 1.0}
+    assert new.plant.shank_mass == 5.0
+    assert new.plant.knee_limit == pytest.approx(1.2, rel=1e-15)  # 1.2 rad given in degrees
 
 
-def test_a_deprecated_key_beside_its_new_name_is_rejected(tmp_path):
-    text = NEW_KEYS.replace("shank_mass_kg = 5.0", "shank_mass_kg = 5.0\nshank_mass = 5.0")
-    with pytest.raises(ScenarioError, match="shank_mass.*not both"):
-        load_scenario(write(tmp_path, text, "both.toml"))
+@pytest.mark.parametrize("old, new_line, renamed_to, section", OLD_KEYS, ids=[k[0] for k in OLD_KEYS])
+def test_a_0_1_key_is_an_error_naming_its_new_key(tmp_path, old, new_line, renamed_to, section):
+    """Whether in place of its new key or beside it, a 0.1 name never loads (no alias)."""
+    name = old.split(".")[1]
+    texts = [NEW_KEYS.replace(new_line, f"{name} = 1.0"), NEW_KEYS.replace(new_line, f"{new_line}\n{name} = 1.0")] \
+        if new_line else [NEW_KEYS + f"{section}\n{name} = 0.001\n"]
+    for text in texts:
+        path = write(tmp_path, text, "old.toml")
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(path)
+        assert str(info.value) == (f"{path}: {old} was renamed to {renamed_to}; the 0.1 name is no longer read "
+                                   "since 0.3 (CHANGELOG.md)")
+        assert info.value.key == old and info.value.source == path
+
+
+def test_the_renamed_keys_table_names_live_keys_and_no_live_key_is_in_it():
+    """Each 0.1 name maps to a key the schema reads today, and none of them is read itself."""
+    from hurex_mj.tasks.references import REFERENCES
+
+    assert schema.RENAMED_KEYS["nominal"] is schema.RENAMED_KEYS["plant"]
+    params = schema.param_keys()
+    for old, new in schema.RENAMED_KEYS["plant"].items():
+        assert new in params and old not in params and f"{old}_scale" not in params, (old, new)
+        assert params[new].attribute == old  # the same TwinParams field, now under its unit-suffixed key
+    references = [t for t in schema.RENAMED_KEYS if t.startswith("reference.")]
+    assert sorted(t.split(".")[1] for t in references) == sorted(REFERENCES)
+    for table in references:
+        live = schema.reference_keys(table.split(".")[1])
+        for old, new in schema.RENAMED_KEYS[table].items():
+            assert new in live and old not in live, (table, old, new)
 
 
 def test_scenario_errors_carry_the_file_and_the_key(tmp_path):

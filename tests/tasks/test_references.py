@@ -170,22 +170,21 @@ def test_references_must_stay_in_the_knee_range():
     ("sine", "period", "period_s", 12.0), ("step", "start_time", "start_s", 2.0), ("step", "hold", "hold_s", 1.0),
     ("chirp", "duration", "duration_s", 30.0), ("gait", "stride_period", "stride_period_s", 4.0),
 ])
-def test_deprecated_option_names_still_work_with_a_warning(kind, old, new, value):
-    with pytest.warns(DeprecationWarning, match=f"{old}.*{new}"):
-        ref = make_reference(kind, **{old: value})
-    assert getattr(ref, new) == value
-    assert ref == make_reference(kind, **{new: value})
-    with pytest.raises(ValueError, match="not both"):
+def test_the_0_1_option_names_are_errors_listing_the_new_ones(kind, old, new, value):
+    """Removed in 0.3 (CHANGELOG.md): the old name is refused, never read as the new one."""
+    with pytest.raises(ValueError, match=f"unknown option.*{old} for the {kind} reference; valid options: .*{new}"):
+        make_reference(kind, **{old: value})
+    with pytest.raises(ValueError, match=f"unknown option.*{old}"):
         make_reference(kind, **{old: value, new: value})
+    assert getattr(make_reference(kind, **{new: value}), new) == value
 
 
-def test_the_classes_take_and_answer_the_0_1_names_with_a_warning():
-    with pytest.warns(DeprecationWarning, match="period"):
-        ref = SineReference(period=12.0)
-    assert ref == SineReference(period_s=12.0)
-    with pytest.warns(DeprecationWarning, match="stride_period"):
-        assert GaitReference(stride_period_s=3.0).stride_period == 3.0
-    with pytest.warns(DeprecationWarning, match="start_time"):
-        assert StepReference(start_time=2.0).start_s == 2.0
+def test_the_classes_neither_take_nor_answer_the_0_1_names():
+    with pytest.raises(TypeError, match="period"):
+        SineReference(period=12.0)
+    with pytest.raises(TypeError, match="start_time"):
+        StepReference(start_time=2.0)
+    with pytest.raises(AttributeError, match="stride_period"):
+        GaitReference(stride_period_s=3.0).stride_period
     with pytest.raises(AttributeError):
         SineReference().no_such_option
