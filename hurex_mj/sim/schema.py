@@ -221,8 +221,9 @@ _RENAMED_PARAMS = {
     "timestep": "timestep_s",
 }
 #: The keys renamed in 0.2 by the suffix rule: table (for [reference], with its kind:
-#: "reference.step") -> 0.1 name -> its key. The 0.1 names were read, with a warning, until 0.3; now they are errors that name the
-#: new key (CHANGELOG.md). Not an alias: an old name never loads.
+#: "reference.step") -> 0.1 name -> its key. The 0.1 names were read, with a warning, until
+#: 0.3; now they are errors that name the new key (CHANGELOG.md). Not an alias: an old name
+#: never loads.
 RENAMED_KEYS: dict[str, dict[str, str]] = {
     "nominal": _RENAMED_PARAMS, "plant": _RENAMED_PARAMS,
     "reference.sine": {"period": "period_s"},
