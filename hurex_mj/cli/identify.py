@@ -11,12 +11,13 @@ from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_folder, write_text
 from hurex_mj.identification import device, pma_bench, polyfit, report
 from hurex_mj.identification.calibrate import calibrate
+from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
 from hurex_mj.physics.pneumatic_kernel import EQ10_NAMES
 
 #: Every option, declared once with unit and range (checked by argparse through field_type).
 SEED = Field("", 0, 2 ** 32 - 1, "numpy.random.Generator seed", integer=True)
 SEEDS = Field("", 1, 20, "repeated identifications, seeds seed .. seed + n - 1", integer=True)
-MUSCLE = Choice(pma_bench.MUSCLES)
+MUSCLE = Choice(tuple(MUSCLE_LAWS))
 MODE = Choice(pma_bench.MODES)
 DURATION = Field("s", 5.0, 600.0, "back-driving length")
 
@@ -24,8 +25,8 @@ DURATION = Field("s", 5.0, 600.0, "back-driving length")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="what", required=True, metavar="WHAT")
     pma = sub.add_parser("pma", help="virtual PMA bench: Table 1, eq 10 with bounds, Fig 3, hysteresis loops")
-    pma.add_argument("--muscle", type=field_type(MUSCLE, "a muscle"), default="physical",
-                     help=f"bench muscle, {MUSCLE.describe()} (default physical)")
+    pma.add_argument("--muscle", type=field_type(MUSCLE, "a muscle"), default=pma_bench.DEFAULT_MUSCLE,
+                     help=f"bench muscle, {MUSCLE.describe()} (default {pma_bench.DEFAULT_MUSCLE})")
     pma.add_argument("--mode", type=field_type(MODE, "a mode"), default="isotonic",
                      help=f"bench protocol, {MODE.describe()} (default isotonic, the paper's)")
     dev = sub.add_parser("device", help="J, B, G of the twin through its realistic sensors (section 3.1)")

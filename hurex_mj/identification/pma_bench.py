@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hurex_mj.core.fields import Choice, Field, check_declared, declare
-from hurex_mj.core.units import PA_PER_BAR
 from hurex_mj.physics import mckibben
-from hurex_mj.physics import pneumatic_kernel as eq10
 from hurex_mj.physics.mckibben import McKibbenParams
+from hurex_mj.physics.muscle_laws import MUSCLE_LAWS, MuscleLaw
 
-MUSCLES = ("physical", "eq10")
+#: The bench's default muscle: the physical law (eq 10 on the bench recovers eq 10 itself).
+DEFAULT_MUSCLE = "physical"
 MODES = ("isotonic", "isometric")
 
 
@@ -81,11 +81,12 @@ class BenchData:
 
 
 class _Muscle:
-    """Force of one muscle (physical with hysteresis state, or eq 10) at contraction ratio eps."""
+    """Force of one muscle (a registered law, its states driven as the physical law's hysteresis)
+    at contraction ratio eps of the bench's McKibbenParams (rest length, stops, slips)."""
 
-    def __init__(self, kind: str, params: McKibbenParams) -> None:
-        self.kind, self.p = kind, params
-        self.args = params.kernel_args()
+    def __init__(self, law: MuscleLaw, params: McKibbenParams) -> None:
+        self.law, self.p = law, params
+        self.law_params = params if law.params_type is McKibbenParams else law.default_params()
         self.w = np.zeros(mckibben.ELEMENTS)
 
     def states_at(self, eps: float, eps_before: float) -> np.ndarray:
@@ -93,9 +94,7 @@ class _Muscle:
         return np.clip(self.w + (eps - eps_before) / np.array(self.p.slips), -1.0, 1.0)
 
     def force(self, eps: float, p_bar: float, w: np.ndarray) -> float:
-        if self.kind == "eq10":
-            return float(eq10.force_n(100.0 * eps, p_bar))
-        return mckibben.force(eps * self.p.rest_length, p_bar * PA_PER_BAR, w[0], w[1], w[2], *self.args)
+        return self.law.force(self.law_params, eps * self.p.rest_length, p_bar, tuple(w[:self.law.states]))
 
 
 def _solve_isotonic(muscle: _Muscle, load: float, p_bar: float, eps_before: float) -> float:
@@ -117,19 +116,20 @@ def _solve_isotonic(muscle: _Muscle, load: float, p_bar: float, eps_before: floa
     return 0.5 * (low + high)
 
 
-def run_bench(protocol: Protocol | None = None, muscle: str = "physical", params: McKibbenParams | None = None,
+def run_bench(protocol: Protocol | None = None, muscle: str = DEFAULT_MUSCLE, params: McKibbenParams | None = None,
               seed: int = 0) -> BenchData:
-    """Run the protocol on one muscle; returns the kept readings with sensor noise (seeded)."""
+    """Run the protocol on one registered muscle law; returns the kept readings with sensor noise (seeded)."""
     protocol = protocol or Protocol()
-    if muscle not in MUSCLES:
-        raise ValueError(f"muscle = {muscle!r}; allowed: {', '.join(MUSCLES)}")
+    if muscle not in MUSCLE_LAWS:
+        raise ValueError(f"muscle = {muscle!r}; allowed: {', '.join(MUSCLE_LAWS)}")
+    law = MUSCLE_LAWS[muscle]
     params = params or McKibbenParams()
     rng = np.random.default_rng(seed)
     sweep = protocol.pressures_bar()
     rising_half = np.concatenate([np.ones(sweep.size // 2 + 1, bool), np.zeros(sweep.size // 2, bool)])
     rows: list[tuple[float, float, float, bool, float]] = []
     for point in protocol.set_points():
-        m = _Muscle(muscle, params)
+        m = _Muscle(law, params)
         eps = point / 100.0 if protocol.mode == "isometric" else 0.0
         for _ in range(protocol.cycles):
             for p_bar, rising in zip(sweep, rising_half):

@@ -164,11 +164,6 @@ class McKibbenParams:
         """Slip contraction ratio of each element (the `slip_ratio` of :func:`maxwell_slip_rate`)."""
         return self.slip0, self.slip1, self.slip2
 
-    def state_rates(self, w: tuple[float, float, float], contraction_rate_m_s: float) -> tuple[float, float, float]:
-        """d(w0, w1, w2)/dt, 1/s, for a contraction rate in m/s."""
-        rate = contraction_rate_m_s / self.rest_length
-        return tuple(maxwell_slip_rate(wi, rate, s) for wi, s in zip(w, self.slips))  # type: ignore[return-value]
-
     def force(self, contraction_m: float, pressure_pa: float, w: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> float:
         """Cable force, N, at contraction (m), gauge pressure (Pa), hysteresis state `w`."""
         return force(contraction_m, pressure_pa, *w, *self.kernel_args())

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from hurex_mj.core.fields import Field, InputError
-from hurex_mj.core.units import PA_PER_BAR, contraction_m_to_percent
-from hurex_mj.physics import mckibben, pma
+from hurex_mj.core.units import contraction_m_to_percent
+from hurex_mj.physics import pma
 from hurex_mj.physics import pneumatic_kernel as kernel
-from hurex_mj.physics.mckibben import McKibbenParams
+from hurex_mj.physics.muscle_laws import resolve_muscle
 from hurex_mj.physics.params import TwinParams
 
 #: Mean cable tension of a rest state, N: the default co-contraction F_n of the controllers
@@ -30,20 +31,18 @@ def holding_forces(params: TwinParams, knee: float, hip: float, mean_force: floa
 
 
 def holding_pressures_bar(params: TwinParams, knee: float, hip: float, mean_force: float,
-                          muscle: McKibbenParams | None = None) -> np.ndarray:
+                          muscle: Any = "eq10") -> np.ndarray:
     """Gauge pressures (bar) that hold `knee` rad at rest with mean cable tension `mean_force` N
-    (eq 14, and eq 10 or, given `muscle`, the physical law with its hysteresis states at 0)."""
+    (eq 14 and the muscle law, a name or what :func:`~hurex_mj.physics.muscle_laws.resolve_muscle`
+    takes, with its states at rest)."""
     forces = holding_forces(params, knee, hip, mean_force)
     if np.any(forces < 0.0):
         raise InputError(f"mean_force = {mean_force} N is too small to keep both cables in tension at "
                          f"knee = {knee} rad: it must exceed {abs(forces[0] - forces[1]) / 2:.1f} N")
     contraction = pma.contraction_from_knee(knee, initial_contraction=params.initial_contraction,
                                             pulley_radius=params.pulley_radius)
-    if muscle is not None:
-        args = muscle.kernel_args()
-        return np.array([mckibben.pressure_for_force(float(c), float(f), 0.0, 0.0, 0.0, *args) / PA_PER_BAR
-                         for c, f in zip(contraction, forces)])
-    return np.asarray(kernel.pressure_bar(contraction_m_to_percent(contraction), forces))
+    law, law_params = resolve_muscle(muscle)
+    return law.pressure_bar_for_force(law_params, contraction, forces)
 
 
 def cable_torque_limits(params: TwinParams, knee: float) -> tuple[float, float]:

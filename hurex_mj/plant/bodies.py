@@ -5,7 +5,8 @@ them as they are, with the twin's parameter vector as a list of floats and the m
 fields as numpy views (``d.act``, ``d.userdata``, ...); the native backend
 (:mod:`hurex_mj.plant.native.compiled`) compiles the same source with numba
 (``register_jitable``) and calls it with typed pointers into the raw mjData memory, which
-index like arrays. So a muscle law, a plant fault or the hip drive is one piece of code,
+index like arrays (both through the copies :mod:`hurex_mj.plant.law_bodies` makes for
+the registered muscle laws). So a muscle law, a plant fault or the hip drive is one piece of code,
 and the backends agree bit for bit because they perform the same float operations in the
 same order.
 
@@ -19,9 +20,8 @@ objects): what numba compiles.
 
 from __future__ import annotations
 
-from hurex_mj.core.units import PERCENT_PER_M
-from hurex_mj.physics import mckibben as _mckibben
 from hurex_mj.physics import pneumatic_kernel as _kernel
+from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
 from hurex_mj.plant import layout as L
 
 
@@ -53,42 +53,30 @@ def contraction(p, pma, i, length, user):
     return p[L.W.contraction_at_zero_angle] - length[i] + user[L.U_CABLE_SLACK[0] + pma]
 
 
-# ---- the muscle law: the one seam (p[W.muscle] selects the law) ----
+# ---- the muscle law: the one seam (p[W.muscle] is the law's code) ----
 # A PMA's act holds [air in, air out, the law's states..., pressure]; `states` is the
-# address of its first state. Each function below holds every law's branch side by side.
+# address of its first state, p[L.LAW_WORDS:] the law's words. These three are the plain
+# Python form (the registry looked up at each call); the backends run the copies of these
+# bodies that :mod:`hurex_mj.plant.law_bodies` makes, whose seam calls each registered law's
+# functions directly.
 
 def muscle_gain(p, c, act, states):
     """d(tendon force)/d(P abs), N/Pa, at contraction `c` m: the cable pulls (negative)."""
-    if p[L.W.muscle] == L.MUSCLE_PHYSICAL:  # McKibben law with Maxwell-slip hysteresis
-        return -_physical_pull_gain(p, c, act, states)
-    return _kernel.actuator_gain(c * PERCENT_PER_M)  # eq 10 inverted
+    return _law_of(p).tendon_gain(p, L.LAW_WORDS, c, act, states)
 
 
 def muscle_bias(p, c, act, states):
     """Tendon force at P = 0 abs, N, at contraction `c` m."""
-    atmosphere = p[L.W.atmosphere_pa]
-    if p[L.W.muscle] == L.MUSCLE_PHYSICAL:  # the pull is g (P - atmosphere) + b
-        k = L.W.mk_rest_length
-        w0, w1, w2 = act[states], act[states + 1], act[states + 2]
-        b = _mckibben.bias(c, w0, w1, w2, p[k], p[k + 1], p[k + 6], p[k + 7], p[k + 8], p[k + 9], p[k + 11],
-                           p[k + 12], p[k + 13])
-        return _physical_pull_gain(p, c, act, states) * atmosphere - b
-    return _kernel.actuator_bias(c * PERCENT_PER_M, atmosphere)
+    return _law_of(p).tendon_bias(p, L.LAW_WORDS, c, act, states, p[L.W.atmosphere_pa])
 
 
 def muscle_state_rates(p, act, act_dot, states, contraction_rate):
-    """Write the law's state rates into `act_dot` (`contraction_rate` m/s); eq 10 has no states."""
-    if p[L.W.muscle] == L.MUSCLE_PHYSICAL:  # Maxwell-slip states follow the contraction ratio's rate
-        ratio_rate = contraction_rate / p[L.W.mk_rest_length]
-        for j in range(_mckibben.ELEMENTS):
-            act_dot[states + j] = _mckibben.maxwell_slip_rate(act[states + j], ratio_rate, p[L.W.mk_slip0 + j])
+    """Write the law's state rates into `act_dot` (`contraction_rate` m/s)."""
+    _law_of(p).state_rates(p, L.LAW_WORDS, act, act_dot, states, contraction_rate)
 
 
-def _physical_pull_gain(p, c, act, states):
-    """dF/dP of the physical law (the pull, N per Pa gauge) at its hysteresis state."""
-    k = L.W.mk_rest_length
-    return _mckibben.gain(c, act[states], act[states + 1], act[states + 2], p[k], p[k + 1], p[k + 2], p[k + 3],
-                          p[k + 4], p[k + 5], p[k + 10], p[k + 11], p[k + 12], p[k + 13])
+def _law_of(p):
+    return tuple(MUSCLE_LAWS.values())[int(p[L.W.muscle])]
 
 
 # ---- the actuator callbacks' bodies ----
@@ -207,6 +195,9 @@ def drive(p, hip_angle, hip_velocity, hip_acceleration, knee_torque, qpos, qvel,
     ctrl[int(p[L.W.hip_actuator])] = m_hh * hip_cmd + m_hk * knee_acc - f_hip
 
 
-#: Every function of this module, in the order numba must register them (callees first).
-FUNCTIONS = (clip_duty, valve_areas, pma_of, contraction, _physical_pull_gain, muscle_gain, muscle_bias,
-             muscle_state_rates, pma_rates, pma_dyn, tendon_gain, tendon_bias, count_step, drive)
+#: The functions of this module the callbacks run, callees first (the muscle seam, which
+#: :mod:`hurex_mj.plant.law_bodies` generates per set of laws, apart).
+FUNCTIONS = (clip_duty, valve_areas, pma_of, contraction, pma_rates, pma_dyn, tendon_gain, tendon_bias, count_step,
+             drive)
+#: The muscle seam: the functions that call the law.
+SEAM = ("muscle_gain", "muscle_bias", "muscle_state_rates")

@@ -18,7 +18,8 @@ Callbacks are process-wide C globals. They are installed only after compiling (M
 ``with callbacks.installed():`` block, and restore the previous ones on exit or on an
 exception. For any model other than this twin's they behave as if not installed (they
 hand over to the previously installed callback or MuJoCo's default). The physics in
-them is :mod:`hurex_mj.plant.bodies`, the functions the native backend compiles.
+them is :mod:`hurex_mj.plant.bodies` (the copy :mod:`hurex_mj.plant.law_bodies` makes for the
+registered muscle laws), the functions the native backend compiles.
 """
 
 from __future__ import annotations
@@ -26,14 +27,13 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
-from typing import Callable, Iterator, Protocol, Sequence
+from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import mujoco
 
-from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
-from hurex_mj.plant import bodies
 from hurex_mj.plant.hip import Trajectory
+from hurex_mj.plant.law_bodies import bodies_for, registered_laws
 from hurex_mj.plant.layout import (
     U_CURRENT_STEP,
     U_PREDICTED_FOR,
@@ -78,14 +78,16 @@ class PneumaticCallbacks:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
                  valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = (),
-                 muscle: McKibbenParams | None = None) -> None:
+                 muscle: Any = "eq10") -> None:
         self.model = model
         self.data = data
         self.valves = valves
         self.hip = hip
         self.knee_loads = tuple(knee_loads)
-        #: The physical muscle's parameters (None: eq 10).
+        #: The muscle law (what :func:`hurex_mj.physics.muscle_laws.resolve_muscle` takes).
         self.muscle = muscle
+        #: The bodies for the registered laws (this twin's law code picks its own).
+        self._bodies = bodies_for(registered_laws())
         self._act_to_pma = {int(a): k for k, a in enumerate(indices.pma_actuators)}
         self._knee_qpos, self._knee_dof = indices.knee_qpos, indices.knee_dof
         force_min = float(model.actuator_forcerange[indices.pma_actuators[0], 0])
@@ -165,11 +167,11 @@ class PneumaticCallbacks:
         if pma is None:
             return self._other_actuator("dyn", 0.0, m, d, i)
         if self._valve_record:
-            bodies.pma_dyn(self._p, pma, i, d.act, d.act_dot, d.ctrl, d.userdata, d.actuator_length,
+            self._bodies.pma_dyn(self._p, pma, i, d.act, d.act_dot, d.ctrl, d.userdata, d.actuator_length,
                            d.actuator_velocity)
         else:  # a bank without a record answers its areas itself
             inlet_area, exhaust_area = self.valves.areas(pma, d.ctrl[i])
-            bodies.pma_rates(self._p, pma, i, inlet_area, exhaust_area, d.act, d.act_dot, d.userdata,
+            self._bodies.pma_rates(self._p, pma, i, inlet_area, exhaust_area, d.act, d.act_dot, d.userdata,
                              d.actuator_length, d.actuator_velocity)
         return 0.0
 
@@ -178,14 +180,14 @@ class PneumaticCallbacks:
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("gain", 1.0, m, d, i)
-        return bodies.tendon_gain(self._p, pma, i, d.act, d.userdata, d.actuator_length)
+        return self._bodies.tendon_gain(self._p, pma, i, d.act, d.userdata, d.actuator_length)
 
     def act_bias(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
         """Tendon force at P = 0 abs, N."""
         pma = self._act_to_pma.get(i) if m is self.model else None
         if pma is None:
             return self._other_actuator("bias", 0.0, m, d, i)
-        return bodies.tendon_bias(self._p, pma, i, d.act, d.userdata, d.actuator_length)
+        return self._bodies.tendon_bias(self._p, pma, i, d.act, d.userdata, d.actuator_length)
 
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """Step bookkeeping, then the external knee torques and the hip drive (computed torque),
@@ -195,7 +197,7 @@ class PneumaticCallbacks:
             if other is not None:
                 other(m, d)
             return
-        p, t = self._p, d.time
+        p, t, bodies = self._p, d.time, self._bodies
         bodies.count_step(p, t, d.act, d.userdata)
         knee, knee_vel = d.qpos[self._knee_qpos], d.qvel[self._knee_dof]
         knee_torque = 0.0

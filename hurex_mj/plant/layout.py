@@ -18,30 +18,24 @@ Python control callback instead. :mod:`hurex_mj.plant.parameters` fills the vect
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import namedtuple
 from typing import Any, Sequence
-
-from hurex_mj.physics.mckibben import McKibbenParams
 
 #: First word of a twin's parameter vector: an arbitrary double no other model will hold
 #: at the start of its first custom numeric (tells the callbacks "this model is a twin").
 MAGIC = 8.207_431_596_023_175e-7
 #: Version of this layout, second word; bumped whenever the layout below changes.
-LAYOUT_VERSION = 4.0
+LAYOUT_VERSION = 5.0
 NUMERIC_NAME = "hurex_mj"
 #: The callback backends a twin can run (:class:`hurex_mj.plant.twin.KneeTwin`).
 BACKENDS = ("native", "python")
 #: Offsets of a PMA actuator's ``act`` elements from its ``actuator_actadr``: air drawn
-#: from the supply (kg), air vented (kg), then with the physical muscle its hysteresis
-#: states, and last (MuJoCo's force uses the last element) the absolute pressure (Pa).
+#: from the supply (kg), air vented (kg), then the muscle law's states
+#: (:class:`hurex_mj.physics.muscle_laws.MuscleLaw`), and last (MuJoCo's force uses the last
+#: element) the absolute pressure (Pa).
 ACT_AIR_IN, ACT_AIR_OUT, ACT_HYSTERESIS = 0, 1, 2
-ACT_PRESSURE = 2  # the eq 10 muscle, which has no hysteresis state
-#: The PMA muscle laws: eq 10 (the paper's fit, what the controllers assume) or the
-#: physical McKibben law with hysteresis (:mod:`hurex_mj.physics.mckibben`).
-MUSCLES = ("eq10", "physical")
-MUSCLE_EQ10, MUSCLE_PHYSICAL = 0.0, 1.0
+ACT_PRESSURE = 2  # with a law without states
 
 # ---- the parameter vector (model custom numeric) ----
 _NAMES = (
@@ -60,15 +54,18 @@ _NAMES = (
     "hip_kp", "hip_kv", "flexor_coef", "extensor_coef", "force_min",
     # 1 when the compiled control callback runs the hip and loads; where their records start
     "native_control", "hip_start", "loads_start", "load_count",
-    # the muscle law (MUSCLE_EQ10 / MUSCLE_PHYSICAL, read by hurex_mj.plant.bodies' muscle seam), the
-    # pressure's offset in a PMA's act, and the physical law's constants in the field order of McKibbenParams
-    "muscle", "pressure_offset", *(f"mk_{f.name}" for f in dataclasses.fields(McKibbenParams)),
+    # the muscle law's code (its position in hurex_mj.physics.muscle_laws.registry, read by the muscle seam
+    # of hurex_mj.plant.bodies) and the pressure's offset in a PMA's act; the law's own words follow the
+    # header (from LAW_WORDS on), then the records
+    "muscle", "pressure_offset",
 )
 #: Index of every named word of the parameter vector (``W.supply_pa`` ...; a namedtuple, so
 #: compiled code reads the indices as constants).
 W = namedtuple("Words", _NAMES)(*range(len(_NAMES)))
 P = W._asdict()
 HEADER_SIZE = len(_NAMES)
+#: Index of a muscle law's first word (the `k` of its callback functions).
+LAW_WORDS = HEADER_SIZE
 
 # ---- record kinds ----
 HIP_CONSTANT, HIP_SINE, HIP_FOURIER, HIP_SAMPLED = 0.0, 1.0, 2.0, 3.0
@@ -117,26 +114,25 @@ def load_records(loads: Sequence[Any]) -> list[tuple[float, ...]] | None:
     return [tuple(float(v) for v in load.native_record()) for load in loads]
 
 
-def parameter_vector(header: dict[str, float], hip: tuple[float, ...] | None,
+def parameter_vector(header: dict[str, float], law_words: tuple[float, ...], hip: tuple[float, ...] | None,
                      loads: list[tuple[float, ...]] | None) -> list[float]:
-    """The full parameter vector: the header (every name of the layout), then the records.
+    """The full parameter vector: the header (every name of the layout), the muscle law's
+    words (from :data:`LAW_WORDS` on), then the records.
 
     Without a compiled hip or loads, ``native_control`` is 0 and no record follows.
     """
     missing = set(_NAMES) - set(header) - {"magic", "version", "native_control", "hip_start", "loads_start",
-                                            "load_count"} - {n for n in _NAMES if n.startswith("mk_")}
+                                            "load_count"}
     if missing:
         raise KeyError(f"parameter vector lacks {sorted(missing)}")
     words = [math.nan] * HEADER_SIZE
-    for name in _NAMES:
-        if name.startswith("mk_"):
-            words[P[name]] = 0.0  # unused by the eq 10 muscle
     for name, value in header.items():
         words[P[name]] = float(value)
     words[P["magic"]], words[P["version"]] = MAGIC, LAYOUT_VERSION
     native = hip is not None and loads is not None
     words[P["native_control"]] = 1.0 if native else 0.0
     words[P["hip_start"]] = words[P["loads_start"]] = words[P["load_count"]] = 0.0
+    words.extend(float(w) for w in law_words)
     if native:
         words[P["hip_start"]] = float(len(words))
         words.extend(hip)

@@ -8,11 +8,9 @@ The hip drive's gains are computed here and nowhere else.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Sequence
 
-from hurex_mj.physics import mckibben
-from hurex_mj.physics.mckibben import McKibbenParams
+from hurex_mj.physics.muscle_laws import law_code, resolve_muscle
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import layout
 from hurex_mj.plant.model import KneeIndices
@@ -53,12 +51,14 @@ def _probed_valve_words(valves: ValveBank) -> dict[str, float]:
 
 def parameter_words(params: TwinParams, valves: ValveBank, hip: Any, knee_loads: Sequence[Any],
                     indices: KneeIndices | None = None, force_min: float = -1.0e5,
-                    muscle: McKibbenParams | None = None) -> list[float]:
-    """The twin's parameter vector.
+                    muscle: Any = "eq10") -> list[float]:
+    """The twin's parameter vector; `muscle` is what
+    :func:`hurex_mj.physics.muscle_laws.resolve_muscle` takes (a law's name, its parameters, or both).
 
     Without `indices` (before compiling) the addresses are placeholders: the length is
     what the model must make room for.
     """
+    law, law_params = resolve_muscle(muscle)
     air = params.pneumatics()
     header: dict[str, float] = {
         "supply_pa": air.supply_pa, "atmosphere_pa": air.atmosphere_pa, "gamma": air.gamma,
@@ -67,11 +67,8 @@ def parameter_words(params: TwinParams, valves: ValveBank, hip: Any, knee_loads:
         "contraction_at_zero_angle": air.contraction_at_zero_angle, "timestep": float(params.timestep),
         "hip_kp": HIP_KP, "hip_kv": HIP_KV,
         "flexor_coef": -params.pulley_radius, "extensor_coef": params.pulley_radius, "force_min": force_min,
-        "muscle": layout.MUSCLE_EQ10 if muscle is None else layout.MUSCLE_PHYSICAL,
-        "pressure_offset": layout.ACT_PRESSURE if muscle is None else layout.ACT_HYSTERESIS + mckibben.ELEMENTS,
+        "muscle": law_code(law), "pressure_offset": layout.ACT_HYSTERESIS + law.states,
         **(valve_words(valves) or _probed_valve_words(valves))}
-    if muscle is not None:
-        header.update({f"mk_{f.name}": getattr(muscle, f.name) for f in dataclasses.fields(McKibbenParams)})
     if indices is None:
         header.update(dict.fromkeys(_ADDRESSES, -1.0))
     else:
@@ -82,7 +79,7 @@ def parameter_words(params: TwinParams, valves: ValveBank, hip: Any, knee_loads:
             "knee_dof": indices.knee_dof, "hip_actuator": indices.hip_actuator,
             "knee_mass_diag": indices.knee_mass_diag, "hip_mass_diag": indices.hip_mass_diag,
             "hip_knee_mass": indices.hip_knee_mass})
-    return layout.parameter_vector(header, layout.hip_record(hip), layout.load_records(knee_loads))
+    return layout.parameter_vector(header, law.words(law_params), layout.hip_record(hip), layout.load_records(knee_loads))
 
 
 __all__ = ["parameter_words", "valve_words", "HIP_DRIVE_BANDWIDTH", "HIP_DRIVE_DAMPING_RATIO", "HIP_KP", "HIP_KV"]

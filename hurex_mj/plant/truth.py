@@ -1,6 +1,6 @@
 """TwinTruth: the ground-truth accessors of :class:`hurex_mj.plant.twin.KneeTwin` (floats and small arrays).
 
-A mixin: it reads the twin's ``data``, ``indices``, ``physics``, ``params``, ``muscle``
+A mixin: it reads the twin's ``data``, ``indices``, ``physics``, ``params``, ``muscle_law``, ``muscle``
 and cable-fault state, and computes every quantity with the same operations whether
 it is asked as one float tuple (:meth:`truth_sample`, the hot path) or as arrays.
 """
@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hurex_mj.core.units import PA_PER_BAR, PERCENT_PER_M
-from hurex_mj.physics import pneumatic_kernel as kernel
+from hurex_mj.core.units import PA_PER_BAR
 from hurex_mj.plant.hip import Trajectory
 from hurex_mj.plant.layout import U_CABLE_BROKEN, U_CABLE_SLACK
 
@@ -49,7 +48,7 @@ class TwinTruth:
 
     @property
     def cable_forces(self) -> np.ndarray:
-        """Cable tensions, N: the inverse of eq 10 at the current pressures and contractions.
+        """Cable tensions, N: the muscle law's force at the current pressures and contractions.
 
         The same law the actuator callbacks apply, evaluated from the state rather than read
         from ``actuator_force``, so it stays right after an ``mj_forward`` made without the
@@ -88,11 +87,9 @@ class TwinTruth:
             broken = (user[U_CABLE_BROKEN[0]] != 0.0, user[U_CABLE_BROKEN[1]] != 0.0)
         else:
             broken = (False, False)
-        if self.muscle is None:
-            f0, f1 = float(kernel.force_n(c0 * PERCENT_PER_M, p0)), float(kernel.force_n(c1 * PERCENT_PER_M, p1))
-        else:
-            f0, f1 = (self.muscle.force(c, p * PA_PER_BAR, tuple(float(act[j]) for j in states))
-                      for c, p, states in ((c0, p0, idx.pma_hysteresis[0]), (c1, p1, idx.pma_hysteresis[1])))
+        force, params = self.muscle_law.force, self.muscle
+        f0 = force(params, c0, p0, tuple(float(act[j]) for j in idx.pma_hysteresis[0]))
+        f1 = force(params, c1, p1, tuple(float(act[j]) for j in idx.pma_hysteresis[1]))
         if broken[0]:
             f0 = 0.0
         if broken[1]:

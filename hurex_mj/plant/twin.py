@@ -33,20 +33,19 @@ from __future__ import annotations
 import contextlib
 import math
 import numbers
-from typing import Iterator, Sequence
+from typing import Any, Iterator, Sequence
 
 import mujoco
 import numpy as np
 
-from hurex_mj.core.fields import FieldError, InputError, check_number
+from hurex_mj.core.fields import InputError, check_number
 from hurex_mj.core.units import EQ14_OFFSET_RAD, LONGEST_RUN_S, MAX_CONTRACTION_M, PA_PER_BAR
-from hurex_mj.physics import mckibben
-from hurex_mj.physics.mckibben import McKibbenParams
+from hurex_mj.physics.muscle_laws import resolve_muscle
 from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, MUSCLES
+from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native.callbacks import NativeCallbacks, choose_backend
 from hurex_mj.plant.parameters import parameter_words
@@ -59,17 +58,6 @@ from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 DEFAULT_PRESSURE_BAR = 2.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
-
-
-def _muscle(muscle: str | McKibbenParams) -> McKibbenParams | None:
-    """The plant's muscle law: None for eq 10, else the physical law's parameters."""
-    if isinstance(muscle, McKibbenParams):
-        return muscle
-    if muscle not in MUSCLES:
-        raise FieldError("muscle", muscle, " or ".join(MUSCLES) + " or a McKibbenParams",
-                         f"muscle = {muscle!r} is not one of {', '.join(MUSCLES)} (or a hurex_mj.physics.mckibben."
-                         "McKibbenParams)")
-    return None if muscle == "eq10" else McKibbenParams()
 
 
 class KneeTwin(TwinTruth):
@@ -91,7 +79,7 @@ class KneeTwin(TwinTruth):
     def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,
                  valves: ValveBank | None = None, sensors: SensorSpec | None = None,
                  knee_loads: Sequence[KneeLoad] = (), seed: int | None = 0, backend: str = "native",
-                 muscle: str | McKibbenParams = "eq10", **overrides: float) -> None:
+                 muscle: Any = "eq10", **overrides: float) -> None:
         check_names(overrides)
         if params is not None and not isinstance(params, TwinParams):
             raise InputError(f"params = {params!r} must be a hurex_mj.TwinParams (or None for the nominal device)")
@@ -99,12 +87,14 @@ class KneeTwin(TwinTruth):
         self.valves = valves or ProportionalValves(self.params.valve_area_max)
         hip = hip or Constant(0.0)
         knee_loads = tuple(knee_loads)
-        self.muscle = _muscle(muscle)
+        #: The PMA law (:class:`hurex_mj.physics.muscle_laws.MuscleLaw`) and its parameters (None for eq 10).
+        self.muscle_law, self.muscle = resolve_muscle(muscle)
+        law = (self.muscle_law, self.muscle)
         self.backend = choose_backend(backend, self.valves)
-        words = (parameter_words(self.params, self.valves, hip, knee_loads, muscle=self.muscle)
+        words = (parameter_words(self.params, self.valves, hip, knee_loads, muscle=law)
                  if self.backend == "native" else None)
         self.mjcf_model = build_mjcf(self.params, parameter_words=len(words) if words else HEADER_SIZE,
-                                     hysteresis_states=0 if self.muscle is None else mckibben.ELEMENTS)
+                                     hysteresis_states=self.muscle_law.states)
         with no_callbacks():  # compiling fails while a Python callback is installed (MuJoCo #1014)
             self.physics = KneePhysics.from_mjcf_model(self.mjcf_model)
         self.model: mujoco.MjModel = self.physics.model.ptr
@@ -114,7 +104,7 @@ class KneeTwin(TwinTruth):
         self._seed = seed
         callbacks = NativeCallbacks if self.backend == "native" else PneumaticCallbacks
         self._callbacks = callbacks(self.model, self.data, self.params, self.indices, self.valves, hip, knee_loads,
-                                    self.muscle)
+                                    law)
         self._sensors = SensorSuite(self.sensor_spec, np.random.default_rng(seed))
         #: Steps at the end of each step() whose truth the delayed channels can read (0: none delayed).
         self._recorded_steps = (int(self._sensors.max_delay / self.params.timestep + 1e-9) + 1

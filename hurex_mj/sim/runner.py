@@ -42,7 +42,7 @@ def reset_on_reference(twin: KneeTwin, reference: Reference, mean_force: float =
     limit = twin.params.knee_limit  # before the statics, which a non-finite angle would break
     check_number("reference angle at t = 0", start.angle, -limit, limit, "rad")
     pressures = holding_pressures_bar(twin.params, start.angle, twin.hip_trajectory.state(0.0)[0], mean_force,
-                                      twin.muscle)
+                                      (twin.muscle_law, twin.muscle))
     return twin.reset(knee=start.angle, pressures_bar=tuple(np.clip(pressures, 0.0, twin.params.supply_pressure_bar)),
                       seed=seed)
 

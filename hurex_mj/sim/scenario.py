@@ -26,7 +26,6 @@ from hurex_mj.controllers import make_controller as make_named_controller
 from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.core.units import LONGEST_RUN_S
-from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, cable_torque_limits, holding_pressures_bar
 from hurex_mj.plant.patient import PatientKnee
@@ -305,7 +304,7 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
     plant = scenario.plant
     try:
         needed = float(max(holding_pressures_bar(plant, knee, hip, mean_force,
-                                                 McKibbenParams() if scenario.muscle == "physical" else None)))
+                                                 scenario.muscle)))
     except InputError as exc:
         raise ScenarioError(f"run.initial_mean_force_n: {exc}", key="run.initial_mean_force_n") from None
     if needed > plant.supply_pressure_bar:

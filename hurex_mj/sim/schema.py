@@ -20,10 +20,11 @@ from typing import Any, Callable
 from hurex_mj.controllers import CONTROLLERS, controller_fields
 from hurex_mj.core import units
 from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declared, defaults, format_default, spec_table
+from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import MEAN_FORCE
 from hurex_mj.plant import disturbances, faults
-from hurex_mj.plant.layout import BACKENDS, MUSCLES
+from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.plant.patient import PatientKnee
 from hurex_mj.plant.valves import ProportionalValves
 from hurex_mj.sim.supervisor import SAFE_STATE_BY_CAUSE, SafetySettings
@@ -183,10 +184,26 @@ class RunSettings:
 
 
 #: [plant] muscle: the PMA law of the twin.
-MUSCLE_KEY = Key("muscle", "muscle", Choice(MUSCLES), "eq10",
-                 "the plant's PMA law: `eq10` (the paper's fit, the one the controllers invert) or `physical` (a "
-                 "McKibben law with Maxwell-slip hysteresis calibrated to eq 10 and the Festo datasheet, "
-                 "`hurex_mj.physics.mckibben`: the model mismatch a real muscle gives the controllers)")
+class RegisteredMuscle:
+    """A muscle law's name: one of the registry's (:data:`hurex_mj.physics.muscle_laws.MUSCLE_LAWS`)
+    when the value is checked, so a law registered later is accepted."""
+
+    source = ""
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        return tuple(MUSCLE_LAWS)
+
+    def check(self, name: str, value: Any) -> str:
+        return Choice(self.choices).check(name, value)
+
+    def describe(self) -> str:
+        return Choice(self.choices).describe()
+
+
+MUSCLE_KEY = Key("muscle", "muscle", RegisteredMuscle(), "eq10",
+                 "the plant's PMA law: " + " or ".join(f"`{law.name}` ({law.description})"
+                                                       for law in MUSCLE_LAWS.values()))
 
 
 def run_keys() -> dict[str, Key]:

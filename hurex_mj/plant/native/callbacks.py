@@ -17,7 +17,6 @@ from typing import Any, Callable, Sequence
 import mujoco
 
 from hurex_mj.core.fields import FieldError
-from hurex_mj.physics.mckibben import McKibbenParams
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant import callbacks, layout
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
@@ -36,7 +35,7 @@ class NativeCallbacks(PneumaticCallbacks):
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: TwinParams, indices: KneeIndices,
                  valves: ValveBank, hip: Trajectory, knee_loads: Sequence[KneeLoad] = (),
-                 muscle: McKibbenParams | None = None) -> None:
+                 muscle: Any = "eq10") -> None:
         if valve_words(valves) is None:
             raise ValueError(f"the valve bank {type(valves).__name__} has no compiled form; use backend='python'")
         super().__init__(model, data, params, indices, valves, hip, knee_loads, muscle)
