@@ -55,11 +55,11 @@ def seam_source(count: int) -> str:
                         rates=_branches(count, "rates_{j}(p, K, act, act_dot, states, contraction_rate)"))
 
 
-def copy_functions(module: types.ModuleType, names: Sequence[str], name: str,
-                   replace: dict[str, Any]) -> types.ModuleType:
+def copy_functions(module: types.ModuleType, names: Sequence[str], replace: dict[str, Any]) -> types.ModuleType:
     """A module object holding copies of `module`'s functions `names`, whose globals are
-    `module`'s with `replace` on top (and the copies themselves)."""
-    copy = types.ModuleType(name, module.__doc__)
+    `module`'s with `replace` on top (and the copies themselves). It keeps `module`'s name:
+    numba's disk cache names a compiled function's module, and re-imports it on loading."""
+    copy = types.ModuleType(module.__name__, module.__doc__)
     copy.__dict__.update({k: v for k, v in vars(module).items() if not k.startswith("__")})
     copy.__dict__.update(replace)
     for fname in names:
@@ -73,7 +73,7 @@ def copy_functions(module: types.ModuleType, names: Sequence[str], name: str,
 @functools.lru_cache(maxsize=8)
 def bodies_for(laws: tuple[MuscleLaw, ...]) -> types.ModuleType:
     """The bodies whose muscle seam dispatches over `laws` (law j has code j)."""
-    namespace: dict[str, Any] = {"W_MUSCLE": L.W.muscle, "W_ATMOSPHERE": L.W.atmosphere_pa, "K": L.LAW_WORDS}
+    namespace: dict[str, Any] = {"__name__": __name__, "W_MUSCLE": L.W.muscle, "W_ATMOSPHERE": L.W.atmosphere_pa, "K": L.LAW_WORDS}
     for j, law in enumerate(laws):
         namespace.update({f"gain_{j}": law.tendon_gain, f"bias_{j}": law.tendon_bias, f"rates_{j}": law.state_rates})
     source = seam_source(len(laws))
@@ -81,7 +81,7 @@ def bodies_for(laws: tuple[MuscleLaw, ...]) -> types.ModuleType:
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)  # for tracebacks
     exec(compile(source, filename, "exec"), namespace)
     seam = {name: namespace[name] for name in bodies.SEAM}
-    return copy_functions(bodies, [f.__name__ for f in bodies.FUNCTIONS], f"{bodies.__name__}[{filename}]", seam)
+    return copy_functions(bodies, [f.__name__ for f in bodies.FUNCTIONS], seam)
 
 
 def registered_laws() -> tuple[MuscleLaw, ...]:

@@ -152,8 +152,7 @@ def unit(names: tuple[str, ...]) -> Any:
     laws_bodies = law_bodies.bodies_for(laws)
     for function in law_bodies.body_functions(laws_bodies):
         register_jitable(_nrt=False)(function)
-    entries = law_bodies.copy_functions(sys.modules[__name__], ENTRY_FUNCTIONS, f"{__name__}[{', '.join(names)}]",
-                                        {"bodies": laws_bodies})
+    entries = law_bodies.copy_functions(sys.modules[__name__], ENTRY_FUNCTIONS, {"bodies": laws_bodies})
     for name in ENTRY_FUNCTIONS:
         register_jitable(_nrt=False)(getattr(entries, name))
     return entries
