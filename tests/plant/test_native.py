@@ -206,6 +206,10 @@ def test_the_cache_key_changes_with_the_offsets():
     offsets = find_offsets()
     other = offsets._replace(data_time=offsets.data_time + 8)
     assert native._fingerprint(offsets, "0.68") != native._fingerprint(other, "0.68")
+    from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
+
+    laws = tuple(MUSCLE_LAWS.values())
+    assert native._fingerprint(offsets, "0.68", laws) != native._fingerprint(offsets, "0.68", laws[:1])
     assert native._fingerprint(offsets, "0.68") != native._fingerprint(offsets, "0.69")
     assert native.compiled_callbacks().source.name.startswith("hurex_native_")
 
@@ -232,7 +236,8 @@ def test_the_native_backend_compiles_every_body_the_python_backend_runs():
 
     from hurex_mj.plant import bodies, records
 
-    for module, python_only in ((bodies, set()), (records, {"own_record"})):
+    # the muscle seam's plain form looks the law up in the registry; each set of laws gets a generated seam
+    for module, python_only in ((bodies, {*bodies.SEAM, "_law_of"}), (records, {"own_record"})):
         defined = {f for name, f in vars(module).items() if inspect.isfunction(f) and f.__module__ == module.__name__
                    and name not in python_only}
         assert set(module.FUNCTIONS) == defined, module.__name__

@@ -121,7 +121,7 @@ def law_sources(laws: tuple[MuscleLaw, ...]) -> list[Path]:
     return sorted(Path(f) for f in files if f)
 
 
-def _fingerprint(offsets: Offsets, numba_version: str, laws: tuple[MuscleLaw, ...]) -> str:
+def _fingerprint(offsets: Offsets, numba_version: str, laws: tuple[MuscleLaw, ...] = ()) -> str:
     digest = hashlib.sha256()
     names = tuple(law.name for law in laws)
     for part in (mujoco.__version__, numba_version, sys.version, repr(tuple(offsets)), repr(names), _TEMPLATE):
