@@ -94,7 +94,7 @@ class _Muscle:
         return np.clip(self.w + (eps - eps_before) / np.array(self.p.slips), -1.0, 1.0)
 
     def force(self, eps: float, p_bar: float, w: np.ndarray) -> float:
-        return self.law.force(self.law_params, eps * self.p.rest_length, p_bar, tuple(w[:self.law.states]))
+        return self.law.force_at_ratio(self.law_params, eps, self.p.rest_length, p_bar, tuple(w[:self.law.states]))
 
 
 def _solve_isotonic(muscle: _Muscle, load: float, p_bar: float, eps_before: float) -> float:

@@ -26,6 +26,11 @@ def force(params: Any, contraction_m: float, pressure_bar: float, states: Sequen
     return float(_kernel.force_n(contraction_m * PERCENT_PER_M, pressure_bar))
 
 
+def force_at_ratio(params: Any, ratio: float, pressure_bar: float, states: Sequence[float] = ()) -> float:
+    """Cable force, N, of eq 10 at a contraction ratio (eq 10 is written in percent)."""
+    return float(_kernel.force_n(100.0 * ratio, pressure_bar))
+
+
 def pressure_bar_for_force(params: Any, contraction_m: np.ndarray, force_n: np.ndarray) -> np.ndarray:
     """Gauge pressures, bar, at which eq 10 gives `force_n` N at `contraction_m` m."""
     return np.asarray(_kernel.pressure_bar(contraction_m_to_percent(contraction_m), force_n))
@@ -33,4 +38,4 @@ def pressure_bar_for_force(params: Any, contraction_m: np.ndarray, force_n: np.n
 
 LAW = MuscleLaw(name="eq10", states=0, params_type=None, force=force, pressure_bar_for_force=pressure_bar_for_force,
                 tendon_gain=tendon_gain, tendon_bias=tendon_bias, state_rates=no_state_rates, words=no_words,
-                description="the paper's fit, the one the controllers invert")
+                description="the paper's fit, the one the controllers invert", ratio_force=force_at_ratio)

@@ -50,10 +50,20 @@ class MuscleLaw:
     kernels: tuple[Callable[..., Any], ...] = ()
     #: One line for the scenario schema and the CLI.
     description: str = ""
+    #: (params, contraction ratio, gauge pressure bar, states) -> N, when the law has its own
+    #: form in the ratio (eq 10's percent); else :meth:`force_at_ratio` goes through metres.
+    ratio_force: Callable[[Any, float, float, Sequence[float]], float] | None = None
 
     def default_params(self) -> Any:
         """The law's nominal parameters (None for a law without parameters)."""
         return None if self.params_type is None else self.params_type()
+
+    def force_at_ratio(self, params: Any, ratio: float, rest_length_m: float, pressure_bar: float,
+                       states: Sequence[float] = ()) -> float:
+        """Cable force, N, at a contraction ratio of a `rest_length_m` m muscle (the PMA bench's unit)."""
+        if self.ratio_force is not None:
+            return self.ratio_force(params, ratio, pressure_bar, states)
+        return self.force(params, ratio * rest_length_m, pressure_bar, states)
 
     def functions(self) -> tuple[Callable[..., Any], ...]:
         """Every plain function numba must register for this law, callees first."""
