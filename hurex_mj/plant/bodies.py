@@ -21,7 +21,7 @@ objects): what numba compiles.
 from __future__ import annotations
 
 from hurex_mj.physics import pneumatic_kernel as _kernel
-from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
+from hurex_mj.physics.muscle_laws import registered_laws
 from hurex_mj.plant import layout as L
 
 
@@ -76,7 +76,7 @@ def muscle_state_rates(p, act, act_dot, states, contraction_rate):
 
 
 def _law_of(p):
-    return tuple(MUSCLE_LAWS.values())[int(p[L.W.muscle])]
+    return registered_laws()[int(p[L.W.muscle])]
 
 
 # ---- the actuator callbacks' bodies ----

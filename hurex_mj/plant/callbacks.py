@@ -31,9 +31,10 @@ from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import mujoco
 
+from hurex_mj.physics.muscle_laws import registered_laws
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.hip import Trajectory
-from hurex_mj.plant.law_bodies import bodies_for, registered_laws
+from hurex_mj.plant.law_bodies import bodies_for
 from hurex_mj.plant.layout import (
     U_CURRENT_STEP,
     U_PREDICTED_FOR,

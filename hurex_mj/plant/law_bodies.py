@@ -19,7 +19,7 @@ import linecache
 import types
 from typing import Any, Callable, Sequence
 
-from hurex_mj.physics.muscle_laws import MUSCLE_LAWS, MuscleLaw
+from hurex_mj.physics.muscle_laws import MuscleLaw
 from hurex_mj.plant import bodies
 from hurex_mj.plant import layout as L
 
@@ -82,11 +82,6 @@ def bodies_for(laws: tuple[MuscleLaw, ...]) -> types.ModuleType:
     exec(compile(source, filename, "exec"), namespace)
     seam = {name: namespace[name] for name in bodies.SEAM}
     return copy_functions(bodies, [f.__name__ for f in bodies.FUNCTIONS], seam)
-
-
-def registered_laws() -> tuple[MuscleLaw, ...]:
-    """The registry's laws in order (law j has code j)."""
-    return tuple(MUSCLE_LAWS.values())
 
 
 def body_functions(module: types.ModuleType) -> tuple[Callable[..., Any], ...]:

@@ -72,8 +72,11 @@ class KneeTwin(TwinTruth):
     callbacks) or ``"python"`` (the reference, same results, several times slower); the
     twin falls back to Python with a warning where the native one cannot serve it, and
     :attr:`backend` says which runs. ``muscle`` is the plant's PMA law: ``"eq10"`` (the
-    paper's fit, the default, what the controllers assume) or ``"physical"`` (a McKibben
-    law with Maxwell-slip hysteresis, :mod:`hurex_mj.physics.mckibben`; or its parameters).
+    paper's fit, the default, what the controllers assume), ``"physical"`` (a McKibben
+    law with Maxwell-slip hysteresis, :mod:`hurex_mj.physics.mckibben`; or its parameters)
+    or any law of :data:`hurex_mj.physics.muscle_laws.MUSCLE_LAWS` (its name, its
+    parameters, or a (law, parameters) pair); :attr:`muscle_law` is the law, :attr:`muscle`
+    its parameters (None for eq 10).
     """
 
     def __init__(self, params: TwinParams | None = None, *, hip: Trajectory | None = None,

@@ -22,9 +22,14 @@ def muscle_names() -> tuple[str, ...]:
     return tuple(MUSCLE_LAWS)
 
 
+def registered_laws() -> tuple[MuscleLaw, ...]:
+    """The registered laws in order: law j has code j."""
+    return tuple(MUSCLE_LAWS.values())
+
+
 def law_code(law: MuscleLaw) -> float:
     """The law's code in a twin's parameter vector (its position in the registry)."""
-    return float(list(MUSCLE_LAWS.values()).index(law))
+    return float(registered_laws().index(law))
 
 
 def resolve_muscle(muscle: Any) -> tuple[MuscleLaw, Any]:
