@@ -3,7 +3,7 @@
 The figures of a row are the run record's ``fault`` entry
 (:func:`hurex_mj.experiments.fault_checks.fault_figures`, measured from the run's log) and
 its events; whether its results were written is checked here on the files themselves.
-The targets of issue #12 are declared here, once; what each fault kind can meet is the
+The fault set's targets are declared here, once; what each fault kind can meet is the
 kind's own (``detection`` and ``detection_reason`` of :mod:`hurex_mj.plant.faults`):
 
 | target | met when |
@@ -161,7 +161,7 @@ def fault_section(out_dir: Path | str, names: Sequence[str], controllers: Sequen
         ("pressure", "peak pressure within the ceiling"), ("knee", "knee within the soft limits plus margin"),
         ("kept", "nothing lost")))
     return ["## Fault set: detection, safe state, limits",
-            "Each scenario of `scenarios/faults/` injects one fault of issue #12 (the schema's `[[faults]]`) into "
+            "Each scenario of `scenarios/faults/` injects one fault (a `[[faults]]` entry of the scenario schema) into "
             "the paper's sine or the 16 s gait with a patient, the safety supervisor on. Every figure is measured "
             "from the run: detection is the first supervisor event from the fault's start; the safe state is the "
             "one that event latched, counted as applied at the first tick whose logged duties are that state's; "

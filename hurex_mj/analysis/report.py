@@ -178,7 +178,7 @@ def render_report(out_dir: Path, scenarios: Sequence[Any], controllers: Sequence
                   if video is not None else "")
     sections = [
         "# hurex-mj: the paper's experiments on the MuJoCo twin" if paper or extended else
-        "# hurex-mj: the fault set (issue #12) on the MuJoCo twin",
+        "# hurex-mj: the fault set on the MuJoCo twin",
         f"Command: `{command or 'hurex-mj paper'}`  \nStarted: {when}  \nWall time: {result.elapsed_s:.1f} s for "
         f"{len(result.records)} runs ({len(result.failures)} failed): {len(paper)} paper-set"
         + (f", {len(extended)} extended-set and {len(faults)} fault-set" if faults else f" and {len(extended)} extended-set")

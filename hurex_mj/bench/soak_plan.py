@@ -40,7 +40,7 @@ GLITCHES = {kind: cls.soak_glitch for kind, cls in kinds.FAULT_CLASSES.items() i
 class SoakSettings:
     """What a soak run does (``hurex-mj soak``); every value a stated choice."""
 
-    duration: float = declare(3600.0, Field("s", 1.0, LONGEST_RUN_S, "issue #12: one hour of gait"),
+    duration: float = declare(3600.0, Field("s", 1.0, LONGEST_RUN_S, "chosen: an hour of gait, a long training session"),
                               "simulated time")
     seed: int = declare(0, Field("", 0, 2**32 - 1, "numpy Generator seed", integer=True), "seed of the plan")
     first_fault: float = declare(10.0, Field("s", 0.0, LONGEST_RUN_S, "chosen: after the start-up"),

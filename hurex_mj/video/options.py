@@ -36,7 +36,7 @@ DEFAULT_SIZE = (640, 480)
 DEFAULT_CAMERA = "side"
 DEFAULT_QUALITY = "fast"
 
-#: At least one frame a second: a slower video shows no motion (issue #8: 0.001 fps was accepted).
+#: At least one frame a second: a slower video shows no motion (0.001 fps would render one frame in 1000 s).
 MIN_FPS = 1.0
 FPS = Field("frames/s", MIN_FPS, MAX_FPS, source="frames per second of the video; at least one, or it shows no motion")
 GIF_FPS = Field("frames/s", MIN_FPS, MAX_GIF_FPS,
