@@ -39,7 +39,7 @@ from hurex_mj.plant.faults.controller import (
     ControllerRaise,
 )
 from hurex_mj.plant.faults.pma import BURST_AREA_M2, PmaBurst, PmaLeak
-from hurex_mj.plant.faults.registry import FAULT_CLASSES, kinds_detected, kinds_where
+from hurex_mj.plant.faults.registry import FAULT_CLASSES, kinds_where
 from hurex_mj.plant.faults.schedule import FaultSchedule
 from hurex_mj.plant.faults.sensor import (
     EncoderDrift,
@@ -54,7 +54,7 @@ from hurex_mj.plant.faults.sensor import (
 from hurex_mj.plant.faults.supply import SupplyDrop, SupplyLoss
 from hurex_mj.plant.faults.valve import ValveLag, ValveStuckClosed, ValveStuckOpen
 
-__all__ = ["FAULT_CLASSES", "FaultSchedule", "PMAS", "BURST_AREA_M2", "describe", "kinds_where", "kinds_detected",
+__all__ = ["FAULT_CLASSES", "FaultSchedule", "PMAS", "BURST_AREA_M2", "describe", "kinds_where",
            "DETECTIONS", "Fault", "PlantFault", "ValveFault", "SensorFault", "ControllerFaultKind", "Reading",
            "ControllerFault",
            "ValveStuckOpen", "ValveStuckClosed", "ValveLag", "SupplyDrop", "SupplyLoss", "PmaLeak", "PmaBurst",

@@ -40,9 +40,4 @@ def kinds_where(where: str) -> tuple[str, ...]:
     return tuple(kind for kind, cls in FAULT_CLASSES.items() if cls.where == where)
 
 
-def kinds_detected(detection: str) -> tuple[str, ...]:
-    """The registered kinds whose :attr:`~hurex_mj.plant.faults.base.Fault.detection` is `detection`."""
-    return tuple(kind for kind, cls in FAULT_CLASSES.items() if cls.detection == detection)
-
-
-__all__ = ["FAULT_CLASSES", "kinds_where", "kinds_detected"]
+__all__ = ["FAULT_CLASSES", "kinds_where"]
