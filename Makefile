@@ -44,6 +44,7 @@ docs: install
 	$(BIN)/hurex-mj schema --update scenarios/README.md
 	$(BIN)/hurex-mj sweep-schema --update scenarios/sweeps/README.md
 	$(BIN)/hurex-mj params --update README.md
+	$(BIN)/hurex-mj wire --update docs/bridge.md
 	$(MAKE) install
 
 bench: install
