@@ -150,6 +150,11 @@ END = Layout(5, "END", "server -> client", (
                              "impossible state, 4 a server error"),
     Slot("pad", "3s", "-", "zero"),
 ), "the session is over (sent three times: a datagram can be lost)")
+#: The MEASUREMENT's reference slots and the fields of the reference sample
+#: (:class:`hurex_mj.tasks.references.ReferenceSample`) they carry.
+REFERENCE_SLOTS = {"ref_angle": "angle", "ref_velocity": "velocity", "ref_acceleration": "acceleration",
+                   "ref_jerk": "jerk", "ref_hip_angle": "hip_angle", "ref_hip_velocity": "hip_velocity",
+                   "ref_hip_acceleration": "hip_acceleration", "ref_hip_jerk": "hip_jerk"}
 LAYOUTS = {layout.kind: layout for layout in (HELLO, WELCOME, REJECT, MEASUREMENT, COMMAND, END)}
 #: The largest datagram a peer needs to read.
 MAX_SIZE = max(layout.size for layout in LAYOUTS.values())
@@ -248,5 +253,5 @@ def markdown_tables() -> str:
 
 __all__ = ["MAGIC", "VERSION", "SAFE_STATE_CODES", "CAUSE_CODES", "CLOCKS", "END_REASONS", "REJECT_REASONS",
            "Slot", "Layout", "HELLO", "WELCOME", "REJECT", "MEASUREMENT", "COMMAND", "END", "LAYOUTS", "MAX_SIZE",
-           "MALFORMED", "WireError", "pack", "parse", "hello_version", "encode_name", "decode_name", "code_of",
+           "MALFORMED", "REFERENCE_SLOTS", "WireError", "pack", "parse", "hello_version", "encode_name", "decode_name", "code_of",
            "name_of", "markdown_table", "markdown_tables"]

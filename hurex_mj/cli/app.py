@@ -11,6 +11,7 @@
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
 | `identify pma`, `identify device` | :mod:`hurex_mj.cli.identify` |
 | `sweep SPEC`, `sweep-schema` | :mod:`hurex_mj.cli.sweep` |
+| `serve SCENARIO`, `drive SCENARIO` | :mod:`hurex_mj.cli.serve`, :mod:`hurex_mj.cli.drive` |
 
 Exit status: 0 success; 2 bad input (scenario file, option value: any
 :class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
@@ -30,7 +31,7 @@ import traceback
 import warnings
 from typing import Sequence
 
-from hurex_mj.cli import bench, demo, identify, info, paper, run, soak, video
+from hurex_mj.cli import bench, demo, drive, identify, info, paper, run, serve, soak, video
 from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -59,6 +60,8 @@ COMMANDS: dict[str, Command] = {
     "identify": identify.COMMAND,
     "sweep": sweep_cli.COMMAND,
     "sweep-schema": sweep_cli.SCHEMA,
+    "serve": serve.COMMAND,
+    "drive": drive.COMMAND,
 }
 
 

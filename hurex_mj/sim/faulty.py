@@ -3,7 +3,8 @@
 Each active fault's kind says what it does to the answer
 (:class:`hurex_mj.plant.faults.ControllerFaultKind`); this wrapper only asks them, in
 their order of precedence. It reports each tick's simulated latency as ``latency`` (s):
-0 normally, the largest a fault active at the tick gives (a late tick's `latency`). The
+0 normally, the largest a fault active at the tick gives (a late tick's `latency`), or the
+wrapped controller's own ``latency`` if it reports a larger one. The
 supervisor's watchdog reads that rather than the wall clock, so a run's events do not
 depend on how busy the machine is.
 """
@@ -37,10 +38,19 @@ class FaultyController:
     def step(self, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
         active = sorted((f for f in self.faults if f.active(t)), key=lambda f: f.precedence)
         self.latency = max((f.tick_latency() for f in active), default=0.0)
-        answer = partial(self.inner.step, t, measurement, reference)
+        asked = []
+
+        def ask_inner() -> tuple[float, float] | None:
+            asked.append(True)
+            return self.inner.step(t, measurement, reference)
+
+        answer = ask_inner
         for fault in reversed(active):  # the first in precedence is asked first
             answer = partial(fault.answer, t, answer)
-        return answer()
+        duties = answer()
+        if asked:  # a controller that measures its own latency (the bridge's remote one) adds it
+            self.latency = max(self.latency, getattr(self.inner, "latency", 0.0))
+        return duties
 
 
 __all__ = ["FaultyController", "ControllerFault"]

@@ -5,7 +5,7 @@ at the top of a module or inside a function (a deferred import counts for the la
 for the cycles alike):
 
     core -> physics -> plant -> tasks -> controllers -> sim -> analysis | video
-        -> experiments | identification | envs | bench -> cli
+        -> experiments | identification | envs | bench -> bridge -> cli
 
 A module may import its own layer and the layers below it; ``analysis`` and ``video`` are
 siblings and import neither each other. An import inside a function is allowed only for
@@ -27,11 +27,11 @@ import hurex_mj
 
 PACKAGE = Path(hurex_mj.__file__).resolve().parent
 LAYERS = {"core": 0, "physics": 1, "plant": 2, "tasks": 3, "controllers": 4, "sim": 5, "analysis": 6, "video": 6,
-          "experiments": 7, "identification": 7, "envs": 7, "bench": 7, "cli": 8}
+          "experiments": 7, "identification": 7, "envs": 7, "bench": 7, "bridge": 8, "cli": 9}
 #: Siblings on one layer that must not import each other.
 SIBLINGS = {frozenset({"analysis", "video"})}
 #: Top-level modules of the package and the layer they sit on (the package entry points).
-TOP_LEVEL = {"hurex_mj": -1, "hurex_mj.__main__": 9}
+TOP_LEVEL = {"hurex_mj": -1, "hurex_mj.__main__": 10}
 #: Package data (no code) that the layers do not cover.
 DATA = {"scenarios", "assets"}
 #: (importing module, imported module) -> why the import is deferred into a function.
