@@ -28,6 +28,9 @@ from hurex_mj.bridge import wire
 from hurex_mj.bridge.endpoint import ServerEndpoint
 from hurex_mj.bridge.settings import BridgeSettings
 
+#: Real time: the last this long before a tick's time is waited for by polling the clock,
+#: not sleeping (a sleep on a virtual machine overshoots by hundreds of microseconds), s.
+POLL_S = 0.0005
 #: Lockstep: the measurement is sent again after this long without its command (a lost datagram), s.
 RESEND_S = 0.25
 
@@ -107,8 +110,11 @@ class RemoteController:
         if self._start is None:
             self._start = now - seq * self.sample_time
         target = self._start + seq * self.sample_time
-        if target > now:
-            time.sleep(target - now)
+        polled = min(POLL_S, 0.2 * self.sample_time)
+        if target - now > polled:
+            time.sleep(target - now - polled)
+        while time.perf_counter() < target:  # the last fraction of a millisecond: sleep overshoots by more
+            pass
 
     def _values(self, t: float, m: Any, r: Any) -> dict:
         supervisor = self.supervisor
