@@ -1,0 +1,148 @@
+"""A lockstep bridge run is the in-process run: the same log and metrics, bit for bit, with or without faults.
+
+The server (:func:`hurex_mj.bridge.serve.serve`) runs in a thread, the shipped controller
+as the client (:func:`hurex_mj.bridge.drive.drive`) in this one, over loopback UDP; the
+reference run is :func:`hurex_mj.sim.build.run_scenario`, the runner of ``hurex-mj run``.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hurex_mj.bridge import wire
+from hurex_mj.bridge.drive import drive
+from hurex_mj.bridge.serve import serve
+from hurex_mj.bridge.settings import BridgeSettings
+from hurex_mj.core.fields import FieldError
+from hurex_mj.core.files import json_safe
+from hurex_mj.experiments.record import run_record
+from hurex_mj.sim.build import run_scenario
+from hurex_mj.sim.runlog import RunLog
+from hurex_mj.sim.scenario import load_scenario
+
+#: Columns and metrics that measure the wall clock, not the run (a network round trip is in them).
+TIMING_COLUMNS = {"compute_time"}
+TIMING_METRICS = {"controller", "tick_mean_us", "tick_median_us", "tick_p99_us", "tick_max_us"}
+
+
+def served(scenario_name: str, controller: str, out, duration: float, **options) -> tuple[dict, object]:
+    """Serve `scenario_name` in a thread and drive it with `controller`; returns (record, summary)."""
+    scenario = load_scenario(scenario_name)
+    ready, result = threading.Event(), {}
+    bridge = BridgeSettings(port=0, connect_timeout=30.0, **options)
+
+    def server() -> None:
+        try:
+            result["record"] = serve(scenario, controller, bridge, out, figures=False, duration=duration,
+                                     on_ready=lambda host, port: (result.update(port=port), ready.set()))
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the test's thread
+            result["error"] = exc
+            ready.set()
+
+    thread = threading.Thread(target=server, daemon=True)
+    thread.start()
+    assert ready.wait(30), "the server did not bind"
+    summary = drive(scenario, controller, "127.0.0.1", result["port"], timeout=30.0)
+    thread.join(60)
+    assert not thread.is_alive(), "the server did not end"
+    if "error" in result:
+        raise result["error"]
+    return result["record"], summary
+
+
+def assert_same_run(record: dict, folder, scenario_name: str, controller: str, duration: float) -> None:
+    reference = run_scenario(load_scenario(scenario_name), controller, duration=duration)
+    log = RunLog.load_npz(folder / "log.npz")
+    for column in ("time", "reference", "knee", "knee_measured", "knee_velocity", "hip", "pressures_bar",
+                   "cable_forces", "duties", "air_used"):
+        np.testing.assert_array_equal(getattr(log, column), getattr(reference, column), err_msg=column)
+    assert log.events == reference.events
+    expected = run_record(reference, load_scenario(scenario_name), controller)
+    on_disk = json.loads((folder / "metrics.json").read_text())
+    for key, value in expected.items():
+        if key not in TIMING_METRICS:
+            assert on_disk[key] == json_safe(value), key
+            assert json_safe(record[key]) == json_safe(value), key
+
+
+@pytest.mark.parametrize("controller", ["ff_pid", "pid"])
+def test_lockstep_nominal_sine_is_the_in_process_run(tmp_path, controller) -> None:
+    record, summary = served("nominal_sine", controller, tmp_path, 4.0)
+    assert summary.reason == "done" and summary.ticks == record["bridge"]["ticks_planned"] == 400
+    assert record["bridge"]["commands_accepted"] == 400 and record["bridge"]["dropped_total"] == 0
+    assert_same_run(record, tmp_path / "nominal_sine" / "bridge", "nominal_sine", controller, 4.0)
+
+
+@pytest.mark.parametrize("scenario_name", ["sine_encoder_spike", "sine_controller_missed_tick",
+                                           "sine_controller_late_tick", "gait_valve_stuck_open_inlet"])
+def test_lockstep_fault_scenarios_give_the_in_process_events(tmp_path, scenario_name) -> None:
+    """Sensor, controller and valve faults, each with its supervisor events: a missed tick
+    of the scenario's controller faults sends no measurement, as the in-process controller
+    is not asked."""
+    scenario = load_scenario(scenario_name)
+    duration = scenario.faults[0].start + 1.5
+    record, summary = served(scenario_name, "ff_pid", tmp_path, duration)
+    assert record["event_count"] >= 1, "the fault gave no event: the comparison would show nothing"
+    assert_same_run(record, tmp_path / scenario_name / "bridge", scenario_name, "ff_pid", duration)
+    assert summary.ticks == record["bridge"]["measurements_sent"]
+
+
+@pytest.mark.slow
+def test_lockstep_full_nominal_sine_is_the_in_process_run(tmp_path) -> None:
+    """The issue's done-when at the scenario's own length (60 s)."""
+    record, _ = served("nominal_sine", "ff_pid", tmp_path, None)
+    assert_same_run(record, tmp_path / "nominal_sine" / "bridge", "nominal_sine", "ff_pid", None)
+
+
+_values = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seq=st.integers(0, 2**32 - 1), token=st.integers(0, 2**64 - 1), u0=_values, u1=_values)
+def test_a_command_crosses_the_wire_bit_for_bit(seq, token, u0, u1) -> None:
+    layout, values = wire.parse(wire.pack(wire.COMMAND, token, seq=seq, duty_flexor=u0, duty_extensor=u1))
+    assert layout is wire.COMMAND
+    assert (values["seq"], values["token"], values["duty_flexor"], values["duty_extensor"]) == (seq, token, u0, u1)
+
+
+def test_every_datagram_kind_has_one_fixed_size_and_a_header() -> None:
+    for layout in wire.LAYOUTS.values():
+        assert layout.size == layout.struct.size and layout.names[:5] == ("magic", "version", "kind", "flags", "token")
+    assert wire.HELLO.size == 24 and wire.COMMAND.size == 40 and wire.MEASUREMENT.size == 16 + 8 + 17 * 8
+
+
+@pytest.mark.parametrize("mutate, reason", [
+    (lambda d: d[:-1], "truncated"), (lambda d: d + b"\0", "oversized"), (lambda d: b"XXXX" + d[4:], "bad_magic"),
+    (lambda d: d[:4] + (wire.VERSION + 1).to_bytes(2, "little") + d[6:], "wrong_version"),
+    (lambda d: d[:6] + bytes([99]) + d[7:], "unknown_kind"), (lambda d: d[:10], "truncated"),
+])
+def test_a_malformed_datagram_is_named_by_why(mutate, reason) -> None:
+    valid = wire.pack(wire.COMMAND, 7, seq=1, duty_flexor=0.1, duty_extensor=0.2)
+    with pytest.raises(wire.WireError) as caught:
+        wire.parse(mutate(valid))
+    assert caught.value.reason == reason
+
+
+def test_the_scenario_name_is_cut_at_a_character_boundary() -> None:
+    name = "é" * 20  # 40 bytes of UTF-8
+    assert wire.decode_name(wire.encode_name(name)) == "é" * 16
+
+
+@pytest.mark.parametrize("options, field", [({"host": "10.1.2.3"}, "bridge.host"), ({"host": "example.org"}, "bridge.host"),
+                                            ({"port": 70000}, "bridge.port"), ({"deadline": 0.0}, "bridge.deadline"),
+                                            ({"clock": "fast"}, "bridge.clock")])
+def test_bridge_settings_name_the_field(options, field) -> None:
+    with pytest.raises(FieldError) as caught:
+        BridgeSettings(**options)
+    assert caught.value.field == field
+
+
+def test_a_remote_address_needs_the_explicit_flag() -> None:
+    assert not BridgeSettings(host="0.0.0.0", allow_remote=True).loopback
+    assert BridgeSettings(host="::1").loopback
