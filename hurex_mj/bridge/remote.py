@@ -51,6 +51,11 @@ class RemoteController:
         self.latencies = np.full(n_ticks, np.nan)
         self.reset()
 
+    @property
+    def command_wait(self) -> float:
+        """Real time: how long after its measurement's send a command is taken, s."""
+        return self._wait
+
     def reset(self) -> None:
         self.latency = 0.0
         self.early_steps = 0

@@ -5,8 +5,10 @@ gives the period and the initial co-contraction; the controller itself is the cl
 waits for a client, runs the tick of :class:`hurex_mj.sim.runner.ClosedLoop` with a
 :class:`~hurex_mj.bridge.remote.RemoteController`, and writes ``log.npz``, ``log.csv``,
 ``metrics.json`` (the run's record plus a ``bridge`` object) and the figures into
-``<out>/<scenario>/bridge/``, whole (staged and swapped in), also when the run ends early:
-a lost client, Ctrl-C, a physically impossible state.
+``<out>/<scenario>/bridge/``, whole (staged and swapped in), also when the run ends early
+(a lost client, Ctrl-C). A run that hits a physically impossible state (or a defect) keeps
+its log and metrics up to it in ``<out>/<scenario>/bridge.partial/``, without figures, and
+the old run folder stays as it was.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from hurex_mj.sim.scenario import Scenario
 
 #: The run folder's name under the scenario's (a fixed name: no string from the client becomes a path).
 FOLDER = "bridge"
+#: Ends whose log is no run: written to ``bridge.partial/`` for diagnosis, without figures.
+BROKEN = ("impossible_state", "server_error")
 
 
 class ClientLost(RuntimeError):
@@ -69,13 +73,16 @@ def serve(scenario: Scenario, controller_name: str, settings: BridgeSettings, ou
                           initial_mean_force=setup.initial_mean_force, supervisor=setup.supervisor,
                           faults=setup.faults)
         endpoint.accept(settings.connect_timeout, sample_time=loop.sample_time, n_ticks=loop.n_ticks,
-                        clock=settings.clock, deadline=settings.deadline * loop.sample_time
-                        if settings.clock == "realtime" else settings.client_timeout,
+                        clock=settings.clock,
+                        deadline=remote.command_wait if remote.realtime else settings.client_timeout,
                         held_ticks=settings.held_ticks, scenario=scenario.name)
         tic = time.perf_counter()
         outcome, error = _run(loop, remote)
         endpoint.end(outcome.reason, outcome.tick)
         record = _write(setup, loop, remote, endpoint, out_dir, figures, outcome, time.perf_counter() - tic)
+    if isinstance(error, PhysicallyImpossibleState):
+        raise error.during(scenario.name, FOLDER, outcome.tick * loop.sample_time).kept(
+            str(out_dir / record["folder"]), "log") from error
     if error is not None:
         raise error
     if outcome.reason == "client_lost":
@@ -129,8 +136,13 @@ def _write(setup: Any, loop: ClosedLoop, remote: RemoteController, endpoint: Ser
     folder = run_folder(out_dir, scenario.name, FOLDER)
     record["folder"] = str(folder.relative_to(out_dir))
     staging = staging_folder(folder)
-    record["files"] = write_run(staging, log, record, f"{scenario.name}, bridge client", figures and len(log.time) > 1)
-    replace_folder(staging, folder)
+    broken = outcome.reason in BROKEN
+    record["files"] = write_run(staging, log, record, f"{scenario.name}, bridge client",
+                                figures and not broken and len(log.time) > 1)
+    if broken:  # the log up to the failure, for diagnosis: kept aside, never in the run's place
+        record["folder"] = str(staging.relative_to(out_dir))
+    else:
+        replace_folder(staging, folder)
     return record
 
 

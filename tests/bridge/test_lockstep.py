@@ -146,3 +146,24 @@ def test_bridge_settings_name_the_field(options, field) -> None:
 def test_a_remote_address_needs_the_explicit_flag() -> None:
     assert not BridgeSettings(host="0.0.0.0", allow_remote=True).loopback
     assert BridgeSettings(host="::1").loopback
+
+
+def test_an_impossible_state_keeps_the_log_aside_and_tells_the_client(tmp_path, monkeypatch) -> None:
+    from hurex_mj.plant.twin import KneeTwin, PhysicallyImpossibleState
+
+    real_step = KneeTwin.step
+
+    def breaks(self, valves, duration=None):
+        if self.time >= 0.3:
+            raise PhysicallyImpossibleState(f"contraction out of range at t = {self.time:.3f} s")
+        return real_step(self, valves, duration)
+
+    monkeypatch.setattr(KneeTwin, "step", breaks)
+    with pytest.raises(PhysicallyImpossibleState) as caught:
+        served("nominal_sine", "ff_pid", tmp_path, 2.0)
+    partial = tmp_path / "nominal_sine" / "bridge.partial"
+    assert "'nominal_sine'" in str(caught.value) and str(partial) in str(caught.value)
+    assert not (tmp_path / "nominal_sine" / "bridge").exists(), "a broken run must not stand in a run's place"
+    metrics = json.loads((partial / "metrics.json").read_text())
+    assert metrics["bridge"]["ended"] == "impossible_state" and not list(partial.glob("*.png"))
+    assert RunLog.load_npz(partial / "log.npz").time[-1] == pytest.approx(0.3)
