@@ -16,6 +16,8 @@
  *
  * (filling the flexor and exhausting the extensor flexes the knee). A duty sets a valve's
  * flow, so the kd term's ref_velocity part is the law's velocity feed-forward.
+ * A MEASUREMENT the server sends again (its COMMAND was overdue) gets the same COMMAND
+ * again and is one tick; sequence numbers may jump (a tick the plant skips asking).
  * At the end it prints one line: "pd_client: N ticks, RMSE X deg", N the MEASUREMENTs
  * answered and X the root mean square of (ref_angle - knee) over them, in degrees.
  * Exit status: 0 after an END "done"; 1 on any other END, a server silent for
@@ -231,7 +233,8 @@ int main(int argc, char **argv) {
     double kp = DEFAULT_KP, kd = DEFAULT_KD, sum_sq_deg = 0.0;
     unsigned long answered = 0, dropped = 0;
     uint64_t nonce, token;
-    int fd, kind, last_safe_state = 0;
+    uint32_t seq, last_seq = 0;
+    int fd, kind, last_safe_state = 0, answered_any = 0;
     ssize_t got;
 
     if (argc != 3 && argc != 5) {
@@ -299,13 +302,22 @@ int main(int argc, char **argv) {
             ++dropped; /* malformed, another session's, or a repeated WELCOME */
             continue;
         }
+        seq = (uint32_t)get_le(buf + OFF_MEASUREMENT_SEQ, 4);
+        if (answered_any && seq <= last_seq) {
+            /* the server sends a MEASUREMENT again when its COMMAND is overdue (a datagram can
+             * be lost): the same COMMAND again, not a new tick; an older seq is stale */
+            if (seq == last_seq && send(fd, out, SIZE_COMMAND, 0) != SIZE_COMMAND) {
+                fprintf(stderr, "pd_client: cannot send COMMAND %u again: %s\n", (unsigned)seq, strerror(errno));
+                return 1;
+            }
+            continue;
+        }
         {
-            uint32_t seq = (uint32_t)get_le(buf + OFF_MEASUREMENT_SEQ, 4);
             int safe_state = buf[OFF_MEASUREMENT_SAFE_STATE];
-            double knee = get_f64(buf + OFF_MEASUREMENT_KNEE);
-            double e = get_f64(buf + OFF_MEASUREMENT_REF_ANGLE) - knee;
+            double e = get_f64(buf + OFF_MEASUREMENT_REF_ANGLE) - get_f64(buf + OFF_MEASUREMENT_KNEE);
             double de = get_f64(buf + OFF_MEASUREMENT_REF_VELOCITY) - get_f64(buf + OFF_MEASUREMENT_KNEE_VELOCITY);
             double duty = kp * e + kd * de;
+
             duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : duty);
             if (!isfinite(duty)) duty = 0.0; /* a NaN reading: close both valves */
             if (safe_state != last_safe_state && safe_state > 0 && safe_state <= (int)COUNT(SAFE_STATES))
@@ -325,6 +337,8 @@ int main(int argc, char **argv) {
             }
             sum_sq_deg += (e * 180.0 / PI) * (e * 180.0 / PI);
             ++answered;
+            answered_any = 1;
+            last_seq = seq;
         }
     }
 }
