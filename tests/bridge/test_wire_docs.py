@@ -8,6 +8,9 @@ import pytest
 
 from hurex_mj import cli
 from hurex_mj.bridge import wire
+from hurex_mj.bridge.remote import RESEND_S
+from hurex_mj.bridge.settings import BridgeSettings
+from hurex_mj.cli.serve import FLAGS
 from hurex_mj.cli.wire import WIRE_BEGIN, WIRE_END, with_wire_tables
 from hurex_mj.sim.supervisor import CAUSES, SAFE_STATES
 
@@ -60,3 +63,13 @@ def test_cause_codes_are_the_supervisors_causes_in_order() -> None:
 
 def test_safe_state_codes_are_the_supervisors_safe_states_in_order() -> None:
     assert wire.SAFE_STATE_CODES == SAFE_STATES, "a safe state changed: update wire.SAFE_STATE_CODES and bump wire.VERSION"
+
+
+def test_the_options_table_gives_the_declared_defaults() -> None:
+    """Every setting `serve` takes on the command line has its row, with BridgeSettings' default;
+    the lockstep resend period the session section states is remote.RESEND_S."""
+    rows = {line.split("`")[1].split()[0]: line for line in _doc().splitlines() if line.startswith("| `--")}
+    for flag, name in FLAGS.items():
+        assert flag in rows, f"docs/bridge.md's options table has no row for {flag}"
+        assert f"| `{getattr(BridgeSettings(), name)}` |" in rows[flag], f"{flag}'s default in docs/bridge.md is stale"
+    assert f"again every {RESEND_S:g} s" in " ".join(_doc().split()), "the lockstep resend period in docs/bridge.md is stale"
