@@ -84,7 +84,7 @@ def _events(runs: Sequence[tuple[dict[str, Any], Scenario, float | None]], seeds
     for first in range(0, len(todo), LOCKSTEP_BATCH):
         batch = todo[first:first + LOCKSTEP_BATCH]
         setups = [build(noisy, controller, duration=duration) for _, noisy, controller, duration in batch]
-        specs = [LoopSpec(s.twin, s.controller, s.reference, s.duration, s.initial_mean_force, s.supervisor, s.faults)
+        specs = [LoopSpec.of(s)
                  for s in setups]
         for (label, *_), result in zip(batch, run_lockstep(specs, threads=threads, errors="return")):
             if isinstance(result, Exception):

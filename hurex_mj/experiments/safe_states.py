@@ -37,8 +37,7 @@ def _runs(scenarios: Sequence[Scenario], controller: str, threads: int, forced: 
             raise ValueError(f"scenario {scenario.name!r} runs without the supervisor ([safety] enabled = false)")
         if forced is not None:
             setup.supervisor.force(*forced)
-        specs.append(LoopSpec(setup.twin, setup.controller, setup.reference, setup.duration,
-                              setup.initial_mean_force, setup.supervisor, setup.faults))
+        specs.append(LoopSpec.of(setup))
     return run_lockstep(specs, threads=threads, errors="return")
 
 

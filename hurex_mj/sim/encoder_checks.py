@@ -37,14 +37,24 @@ class EncoderChecks:
         violation is handed to `trip(t, cause, values)`."""
         moved = knee - last_knee
         expected = 0.5 * (velocity + last_velocity) * self.sample_time
-        if abs(moved - expected) > self.jump_tolerance:
+        jumped, self.frozen_since, frozen = jump_and_freeze(moved, expected, self.frozen_since, self.jump_tolerance,
+                                                            self.tolerance)
+        if jumped:
             trip(t, "encoder_jump", (("knee_rad", knee), ("previous_rad", last_knee), ("expected_motion_rad", expected)))
-        self.frozen_since = (self.frozen_since * LEAK + expected) if moved == 0.0 else 0.0
-        if abs(self.frozen_since) > self.tolerance:
+        if frozen:
             trip(t, "encoder_frozen", (("knee_rad", knee), ("velocity_motion_rad", self.frozen_since)))
         self.disagreement = self.disagreement * LEAK + (moved - expected)
         if abs(self.disagreement) > self.tolerance:
             trip(t, "encoder_velocity_mismatch", (("knee_rad", knee), ("disagreement_rad", self.disagreement)))
 
 
-__all__ = ["LEAK", "EncoderChecks"]
+def jump_and_freeze(moved: float, expected: float, frozen_since: float, jump_tolerance: float,
+                    frozen_tolerance: float) -> tuple[bool, float, bool]:
+    """One encoder's two checks over a tick, the knee's and the hip's alike: it moved `moved`
+    where `expected` was explained (rad). Returns (a jump beyond `jump_tolerance`, the leaky
+    sum of the motion explained while the reading repeats, that sum beyond `frozen_tolerance`)."""
+    frozen_since = (frozen_since * LEAK + expected) if moved == 0.0 else 0.0
+    return abs(moved - expected) > jump_tolerance, frozen_since, abs(frozen_since) > frozen_tolerance
+
+
+__all__ = ["LEAK", "EncoderChecks", "jump_and_freeze"]

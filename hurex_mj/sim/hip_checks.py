@@ -21,7 +21,7 @@ import math
 from collections import deque
 from typing import Any, Callable
 
-from hurex_mj.sim.encoder_checks import LEAK
+from hurex_mj.sim.encoder_checks import jump_and_freeze
 
 Trip = Callable[[float, str, tuple], None]
 
@@ -74,10 +74,11 @@ class HipChecks:
         last = self._last
         if last is not None:
             moved, commanded = hip - last[0], command - last[1]
-            if abs(moved - commanded) > self.jump_tolerance:
+            jumped, self.frozen_since, frozen = jump_and_freeze(moved, commanded, self.frozen_since,
+                                                                self.jump_tolerance, self.frozen_tolerance)
+            if jumped:
                 trip(t, "hip_jump", (("hip_rad", hip), ("previous_rad", last[0]), ("command_motion_rad", commanded)))
-            self.frozen_since = (self.frozen_since * LEAK + commanded) if moved == 0.0 else 0.0
-            if abs(self.frozen_since) > self.frozen_tolerance:
+            if frozen:
                 trip(t, "hip_frozen", (("hip_rad", hip), ("command_motion_rad", self.frozen_since)))
         self._last = (hip, command)
 

@@ -35,6 +35,12 @@ class LoopSpec:
     supervisor: Any = None
     faults: Any = None
 
+    @classmethod
+    def of(cls, setup: Any) -> "LoopSpec":
+        """The run of a built scenario (a :class:`hurex_mj.sim.build.Setup`), its supervisor and faults included."""
+        return cls(setup.twin, setup.controller, setup.reference, setup.duration, setup.initial_mean_force,
+                   setup.supervisor, setup.faults)
+
 
 def run_lockstep(runs: Sequence[LoopSpec], threads: int = 1, progress: Callable[[float], None] | None = None,
                  errors: str = "raise") -> list[RunLog | Exception]:

@@ -54,8 +54,7 @@ def _assert_one_tick(scenario, duration, episode: RunLog, steps: int):
     decided, then its final state (whose duties are those held, where run() decides again)."""
     alone = run_scenario(scenario, scenario.run.controllers[0], duration=duration)
     setup = build(scenario, scenario.run.controllers[0], duration=duration)
-    together, = run_lockstep([LoopSpec(setup.twin, setup.controller, setup.reference, setup.duration,
-                                       setup.initial_mean_force, setup.supervisor, setup.faults)])
+    together, = run_lockstep([LoopSpec.of(setup)])
     for name in STATE + ("duties",):
         assert np.array_equal(getattr(together, name), getattr(alone, name), equal_nan=True), name
     assert together.events == alone.events and together.supervised and alone.supervised

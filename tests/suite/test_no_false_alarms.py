@@ -32,8 +32,7 @@ def test_no_event_in_the_first_seconds_of_any_fault_free_scenario():
         for controller in scenario.run.controllers:
             setup = build(scenario, controller, duration=3.0)
             assert setup.supervisor is not None  # on by default
-            specs.append(LoopSpec(setup.twin, setup.controller, setup.reference, setup.duration,
-                                  setup.initial_mean_force, setup.supervisor, setup.faults))
+            specs.append(LoopSpec.of(setup))
             labels.append((name, controller))
     logs = run_lockstep(specs, threads=2)
     events = [(label, event) for label, log in zip(labels, logs) for event in log.events]

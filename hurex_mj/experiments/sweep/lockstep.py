@@ -47,7 +47,7 @@ def run_lockstep_group(tasks: Sequence[Task], threads: int = 1) -> list[dict[str
         else:
             outcomes[k] = run_task(task)
     if batched:
-        specs = [LoopSpec(s.twin, s.controller, s.reference, s.duration, s.initial_mean_force, s.supervisor, s.faults) for _, s in batched]
+        specs = [LoopSpec.of(s) for _, s in batched]
         logs = run_lockstep(specs, threads=threads, errors="return")
         share = (time.perf_counter() - tic) / len(batched)
         for (k, setup), log in zip(batched, logs):
