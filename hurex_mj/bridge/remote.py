@@ -68,8 +68,6 @@ class RemoteController:
 
     def step(self, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
         seq = int(round(t / self.sample_time))
-        if self.realtime:
-            self._wait_for_tick(seq)
         sent = self.endpoint.send_measurement(seq, self._values(t, measurement, reference))
         self.send_times[seq] = sent
         command = self._realtime_command(seq, sent) if self.realtime else self._lockstep_command(seq, sent)
@@ -109,8 +107,12 @@ class RemoteController:
         self.missed += 1
         return None
 
-    def _wait_for_tick(self, seq: int) -> None:
-        """Sleep until tick `seq`'s wall time (the first tick sets the origin)."""
+    def pace(self, seq: int) -> None:
+        """Real time: sleep until tick `seq`'s wall time (the first tick sets the origin), every
+        tick, asked or not (a tick whose controller fault skips the exchange takes its time too);
+        lockstep: nothing."""
+        if not self.realtime:
+            return
         now = time.perf_counter()
         if self._start is None:
             self._start = now - seq * self.sample_time

@@ -100,6 +100,7 @@ def _run(loop: ClosedLoop, remote: RemoteController) -> tuple[Outcome, BaseExcep
     try:
         with twin.callbacks():
             while True:
+                remote.pace(loop.tick)
                 duties = loop.decide()
                 if duties is None:
                     return Outcome("done", loop.tick), None
