@@ -18,8 +18,8 @@ class BridgeSettings:
 
     host: str = declare("127.0.0.1", Text(r"[0-9A-Fa-f:.]+", "an IPv4 or IPv6 address (numbers, no host name)",
                                           "chosen: loopback, so nothing off this machine reaches the valves"),
-                        "address the server binds to; one that is not loopback needs `allow_remote`")
-    port: int = declare(DEFAULT_PORT, Field("-", 0, 65535, "UDP; 0: any free port (printed when ready)",
+                        "address the server binds to; one that is not loopback needs `allow_remote` (--allow-remote)")
+    port: int = declare(DEFAULT_PORT, Field("", 0, 65535, "UDP; 0: any free port (printed when ready)",
                                             integer=True), "UDP port the server binds to")
     allow_remote: bool = declare(False, Flag("chosen: a stray sender off this machine must not reach the valves "
                                              "by a typo"), "allow binding to an address that is not loopback")
