@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from hurex_mj.bridge import wire
-from hurex_mj.bridge.settings import DEFAULT_PORT
+from hurex_mj.bridge.settings import ClientSettings
 from hurex_mj.plant.sensors import Measurement
 from hurex_mj.tasks.references import ReferenceSample
 
@@ -77,7 +77,9 @@ Policy = Callable[[Tick], tuple[float, float]]
 class BridgeClient:
     """One session with a ``hurex-mj serve`` server at `host`:`port`; `timeout` s of silence is an error."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, timeout: float = 10.0) -> None:
+    def __init__(self, host: str = ClientSettings.host, port: int = ClientSettings.port,
+                 timeout: float = ClientSettings.timeout) -> None:
+        ClientSettings(host, port, timeout)  # the one check of the three
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self._sock = socket.socket(family, socket.SOCK_DGRAM)
         try:  # the address replies come from (a name given is resolved once)
@@ -101,6 +103,7 @@ class BridgeClient:
     def connect(self) -> Welcome:
         """Say HELLO (repeated until answered) and return the server's WELCOME."""
         nonce = secrets.randbits(64)
+        self.welcome, self._last = None, None  # a new session forgets the last one's ticks
         hello = wire.pack(wire.HELLO, nonce=nonce)
         until = time.monotonic() + self.timeout
         while time.monotonic() < until:
@@ -110,12 +113,12 @@ class BridgeClient:
                 continue
             layout, values = got
             if layout is wire.REJECT:
-                reason = wire.name_of(values["reason"] + 1, wire.REJECT_REASONS)
+                reason = _named(values["reason"], wire.REJECT_REASONS)
                 raise BridgeError(f"the server at {self._where()} refused the session: {reason} "
                                   f"(server protocol version {values['server_version']}, this client's {wire.VERSION})")
             if layout is wire.WELCOME:
                 self.welcome = Welcome(values["token"], values["sample_time"], values["n_ticks"],
-                                       wire.CLOCKS[values["clock"]], values["deadline"], values["held_ticks"],
+                                       _named(values["clock"], wire.CLOCKS), values["deadline"], values["held_ticks"],
                                        wire.decode_name(values["scenario"]))
                 return self.welcome
         raise BridgeError(f"no answer from a bridge server at {self._where()} within {self.timeout:g} s")
@@ -134,7 +137,7 @@ class BridgeClient:
             if values["token"] != self.welcome.token:
                 continue
             if layout is wire.END:
-                return Summary(ticks, wire.END_REASONS[values["reason"]], values["ticks"])
+                return Summary(ticks, _named(values["reason"], wire.END_REASONS), values["ticks"])
             if layout is not wire.MEASUREMENT:
                 continue
             seq = values["seq"]
@@ -176,6 +179,11 @@ class BridgeClient:
 
     def _where(self) -> str:
         return f"{self.server[0]}:{self.server[1]}"
+
+
+def _named(code: int, table: tuple[str, ...]) -> str:
+    """The name of a 0-based code of the server's, or ``unknown(code)`` for one this client does not know."""
+    return table[code] if code < len(table) else f"unknown({code})"
 
 
 def _tick(v: dict) -> Tick:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 from hurex_mj.bridge import wire
 from hurex_mj.bridge.client import BridgeClient, Summary
+from hurex_mj.bridge.settings import ClientSettings
 from hurex_mj.core.fields import InputError
 from hurex_mj.sim.scenario import Scenario, make_controller
 
 
-def drive(scenario: Scenario, controller_name: str, host: str, port: int, timeout: float = 10.0) -> Summary:
+def drive(scenario: Scenario, controller_name: str, host: str = ClientSettings.host, port: int = ClientSettings.port,
+          timeout: float = ClientSettings.timeout) -> Summary:
     """Run `scenario`'s controller `controller_name` as the client of the server at `host`:`port`."""
     controller = make_controller(scenario, controller_name)
     with BridgeClient(host, port, timeout) as client:

@@ -34,12 +34,14 @@ class Counts:
 
     measurements_sent: int = 0
     resent: int = 0
+    welcomes_resent: int = 0
     commands_accepted: int = 0
     clipped: int = 0
     dropped: dict[str, int] = field(default_factory=lambda: dict.fromkeys(DROPS, 0))
 
     def as_dict(self) -> dict:
         return {"measurements_sent": self.measurements_sent, "resent": self.resent,
+                "welcomes_resent": self.welcomes_resent,
                 "commands_accepted": self.commands_accepted, "clipped": self.clipped,
                 "dropped": dict(self.dropped), "dropped_total": sum(self.dropped.values())}
 
@@ -62,6 +64,10 @@ class ServerEndpoint:
             self._sock.bind((settings.host, settings.port))
         except OSError as exc:
             self._sock.close()
+            if exc.errno == errno.EADDRNOTAVAIL:
+                raise FieldError("bridge.host", settings.host, "an address of this machine",
+                                 f"bridge.host = {settings.host!r} is not an address of this machine: choose another "
+                                 "--host") from None
             why = "is in use" if exc.errno == errno.EADDRINUSE else f"cannot be bound ({exc.strerror})"
             raise FieldError("bridge.port", settings.port, "a free UDP port, or 0 for any",
                              f"port {settings.port} on {settings.host} {why}: choose another --port, or 0 for any "
@@ -71,7 +77,8 @@ class ServerEndpoint:
         self.client: tuple | None = None
         self.token = 0
         self._answered = bytearray()
-        self._measurement = b""
+        self._measurement = self._welcome = b""
+        self._nonce: int | None = None
 
     def __enter__(self) -> "ServerEndpoint":
         return self
@@ -92,10 +99,8 @@ class ServerEndpoint:
                 raise NoClient(f"no client said HELLO within {timeout:g} s on {self.host}:{self.port}")
             data, sender = got
             version = wire.hello_version(data)
-            if version is not None and version != wire.VERSION and len(data) == wire.HELLO.size:
-                nonce = int.from_bytes(data[16:24], "little")
-                self._sock.sendto(wire.pack(wire.REJECT, nonce=nonce, server_version=wire.VERSION,
-                                            reason=wire.REJECT_REASONS.index("wrong_version")), sender)
+            if version is not None and version != wire.VERSION:
+                self._reject(data, sender, "wrong_version")
                 self.counts.dropped["wrong_version"] += 1
                 continue
             message = self._parsed(data)
@@ -108,10 +113,18 @@ class ServerEndpoint:
             self.token = secrets.randbits(64) | 1  # a secret, not a simulation draw: never 0, the HELLO's token
             self.client = sender
             self._answered = bytearray(n_ticks)
-            self._sock.sendto(wire.pack(wire.WELCOME, self.token, nonce=values["nonce"], sample_time=sample_time,
-                                        n_ticks=n_ticks, clock=wire.CLOCKS.index(clock), deadline=deadline,
-                                        held_ticks=held_ticks, scenario=wire.encode_name(scenario)), sender)
+            self._nonce = values["nonce"]
+            self._welcome = wire.pack(wire.WELCOME, self.token, nonce=self._nonce, sample_time=sample_time,
+                                      n_ticks=n_ticks, clock=wire.CLOCKS.index(clock), deadline=deadline,
+                                      held_ticks=held_ticks, scenario=wire.encode_name(scenario))
+            self._sock.sendto(self._welcome, sender)
             return sender
+
+    def _reject(self, data: bytes, sender: tuple, reason: str) -> None:
+        """REJECT a HELLO (of any version: its nonce sits where every version's HELLO has it)."""
+        nonce = int.from_bytes(data[16:24], "little") if len(data) >= wire.HELLO.size else 0
+        self._sock.sendto(wire.pack(wire.REJECT, nonce=nonce, server_version=wire.VERSION,
+                                    reason=wire.REJECT_REASONS.index(reason)), sender)
 
     # ---- one tick ----
     def send_measurement(self, seq: int, values: dict) -> float:
@@ -126,15 +139,19 @@ class ServerEndpoint:
         self._sock.sendto(self._measurement, self.client)
         self.counts.resent += 1
 
-    def receive_command(self, seq: int, until: float) -> Command | None:
+    def receive_command(self, seq: int, until: float, strict: bool = False) -> Command | None:
         """The client's COMMAND for tick `seq` arriving before `until` (``perf_counter`` s), or
-        None; every other datagram meanwhile is dropped and counted."""
+        None; every other datagram meanwhile is dropped and counted. `strict` (real time): a
+        command read off the socket after `until` (the server was descheduled) is late too."""
         while True:
             got = self._receive(until)
             if got is None:
                 return None
             data, sender = got
             command = self._command(data, sender, seq)
+            if command is not None and strict and time.perf_counter() > until:  # read after its deadline
+                self.counts.dropped["late"] += 1
+                continue
             if command is not None:
                 self._answered[seq] = 1
                 self.counts.commands_accepted += 1
@@ -146,15 +163,17 @@ class ServerEndpoint:
         drop = self.counts.dropped
         if sender[:2] != self.client[:2]:
             drop["wrong_sender"] += 1
-            if wire.hello_version(data) is not None and len(data) == wire.HELLO.size:  # a second client: say why
-                self._sock.sendto(wire.pack(wire.REJECT, nonce=int.from_bytes(data[16:24], "little"),
-                                            server_version=wire.VERSION, reason=wire.REJECT_REASONS.index("busy")),
-                                  sender)
+            if wire.hello_version(data) is not None:  # a second client: say why
+                self._reject(data, sender, "busy")
             return None
         message = self._parsed(data)
         if message is None:
             return None
         layout, values = message
+        if layout is wire.HELLO and values["nonce"] == self._nonce:  # our WELCOME was lost: the same again
+            self._sock.sendto(self._welcome, sender)
+            self.counts.welcomes_resent += 1
+            return None
         if layout is not wire.COMMAND:
             drop["unexpected_kind"] += 1
             return None

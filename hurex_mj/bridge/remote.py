@@ -29,7 +29,7 @@ from hurex_mj.bridge.endpoint import ServerEndpoint
 from hurex_mj.bridge.settings import BridgeSettings
 
 #: Real time: the last this long before a tick's time is waited for by polling the clock,
-#: not sleeping (a sleep on a virtual machine overshoots by hundreds of microseconds), s.
+#: not sleeping (a sleep can overshoot by more than that on a busy or virtual machine), s.
 POLL_S = 0.0005
 #: Lockstep: the measurement is sent again after this long without its command (a lost datagram), s.
 RESEND_S = 0.25
@@ -44,8 +44,11 @@ class RemoteController:
         self.sample_time, self.timestep = float(sample_time), float(timestep)
         self.realtime = settings.clock == "realtime"
         self._steps = int(round(sample_time / timestep))
-        # real time: taken until this long after the send, and before the tick's last half step
+        # real time: taken until this long after the send, before the tick's last half step,
+        # and never later than the supervisor's watchdog allows (a command in time is never late)
         self._wait = min(settings.deadline * sample_time, sample_time - 0.5 * timestep)
+        if supervisor is not None:
+            self._wait = min(self._wait, supervisor.settings.latency_limit)
         self.supervisor = supervisor
         self.send_times = np.full(n_ticks, np.nan)
         self.latencies = np.full(n_ticks, np.nan)
@@ -60,19 +63,39 @@ class RemoteController:
         self.latency = 0.0
         self.early_steps = 0
         self.lost = False
+        self.lost_at: int | None = None  # the tick whose command never came
+        self.failure: BaseException | None = None  # the socket's error that lost the client
+        self.defect: BaseException | None = None  # a bug of the bridge's own, raised by the server
         self.held = self.missed = 0
         self._without = 0  # ticks in a row without a command
         self._last: tuple[float, float] = (0.0, 0.0)
         self._start: float | None = None
-        self._last_heard = time.perf_counter()
+        self._last_heard: float | None = None  # set at the first send: the wait for HELLO is not silence
 
     def step(self, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
+        """The client's duties for the tick at `t` s (None: none, the supervisor's missed tick).
+        Nothing raises out of here: a socket error loses the client (:attr:`failure`), any
+        other error is kept as :attr:`defect` for the server to raise, never handed to the
+        watchdog as if the controller had raised it."""
         seq = int(round(t / self.sample_time))
+        try:
+            return self._exchange(seq, t, measurement, reference)
+        except OSError as exc:
+            self.failure = exc
+        except Exception as exc:  # noqa: BLE001 - raised by the server once the files are written
+            self.defect = exc
+        self.lost, self.lost_at = True, seq
+        self.latency, self.early_steps = 0.0, 0
+        return None
+
+    def _exchange(self, seq: int, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
         sent = self.endpoint.send_measurement(seq, self._values(t, measurement, reference))
+        if self._last_heard is None:
+            self._last_heard = sent
         self.send_times[seq] = sent
         command = self._realtime_command(seq, sent) if self.realtime else self._lockstep_command(seq, sent)
         if command is None:
-            return self._without_command()
+            return self._without_command(seq)
         latency = command.arrival - sent
         self.latencies[seq] = latency
         self._without, self._last, self._last_heard = 0, command.duties, command.arrival
@@ -90,18 +113,17 @@ class RemoteController:
             self.endpoint.resend_measurement()
 
     def _realtime_command(self, seq: int, sent: float):
-        return self.endpoint.receive_command(seq, sent + self._wait)
+        return self.endpoint.receive_command(seq, sent + self._wait, strict=True)
 
-    def _without_command(self) -> tuple[float, float] | None:
+    def _without_command(self, seq: int) -> tuple[float, float] | None:
+        """Lockstep: the client is lost. Real time: the last duties held, then a missed tick;
+        silence beyond `client_timeout` loses the client. A lost client's tick is always a
+        missed one, so the supervisor has latched its safe state when the run ends."""
         self.latency, self.early_steps = 0.0, 0
-        if not self.realtime:
-            self.lost = True
-            self.missed += 1
-            return None
-        if time.perf_counter() - self._last_heard > self.settings.client_timeout:
-            self.lost = True
         self._without += 1
-        if self._without <= self.settings.held_ticks:
+        if not self.realtime or time.perf_counter() - self._last_heard > self.settings.client_timeout:
+            self.lost, self.lost_at = True, seq
+        elif self._without <= self.settings.held_ticks:
             self.held += 1
             return self._last
         self.missed += 1
@@ -120,7 +142,7 @@ class RemoteController:
         polled = min(POLL_S, 0.2 * self.sample_time)
         if target - now > polled:
             time.sleep(target - now - polled)
-        while time.perf_counter() < target:  # the last fraction of a millisecond: sleep overshoots by more
+        while time.perf_counter() < target:  # the last fraction of a millisecond: polled, see POLL_S
             pass
 
     def _values(self, t: float, m: Any, r: Any) -> dict:

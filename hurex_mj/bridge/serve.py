@@ -5,10 +5,11 @@ gives the period and the initial co-contraction; the controller itself is the cl
 waits for a client, runs the tick of :class:`hurex_mj.sim.runner.ClosedLoop` with a
 :class:`~hurex_mj.bridge.remote.RemoteController`, and writes ``log.npz``, ``log.csv``,
 ``metrics.json`` (the run's record plus a ``bridge`` object) and the figures into
-``<out>/<scenario>/bridge/``, whole (staged and swapped in), also when the run ends early
-(a lost client, Ctrl-C). A run that hits a physically impossible state (or a defect) keeps
-its log and metrics up to it in ``<out>/<scenario>/bridge.partial/``, without figures, and
-the old run folder stays as it was.
+``<out>/<scenario>/bridge/``, whole (staged and swapped in), also when a lost client ends
+the run early (its end in the safe state is the result). A run that is interrupted
+(Ctrl-C) or hits a physically impossible state (or a defect) keeps its log and metrics up
+to then in ``<out>/<scenario>/bridge.partial/``, without figures, and the old run folder
+stays as it was.
 """
 
 from __future__ import annotations
@@ -32,8 +33,9 @@ from hurex_mj.sim.scenario import Scenario
 
 #: The run folder's name under the scenario's (a fixed name: no string from the client becomes a path).
 FOLDER = "bridge"
-#: Ends whose log is no run: written to ``bridge.partial/`` for diagnosis, without figures.
-BROKEN = ("impossible_state", "server_error")
+#: Ends whose log is no whole run: written to ``bridge.partial/`` without figures, the
+#: run folder left as it was (as ``hurex-mj run`` keeps an interrupted run aside).
+BROKEN = ("impossible_state", "server_error", "interrupted")
 
 
 class ClientLost(RuntimeError):
@@ -86,10 +88,24 @@ def serve(scenario: Scenario, controller_name: str, settings: BridgeSettings, ou
     if error is not None:
         raise error
     if outcome.reason == "client_lost":
-        raise ClientLost(f"the client sent no command for {settings.client_timeout:g} s at tick {outcome.tick} "
-                         f"(t = {outcome.tick * loop.sample_time:.2f} s): the run ended in the supervisor's safe "
-                         f"state; files in {out_dir / record['folder']}", record)
+        raise ClientLost(lost_message(remote, loop, settings) + f"; files in {out_dir / record['folder']}", record)
     return record
+
+
+def lost_message(remote: RemoteController, loop: ClosedLoop, settings: BridgeSettings) -> str:
+    """What happened when the client was lost: why, at which tick, and what the valves did."""
+    tick = remote.lost_at if remote.lost_at is not None else loop.tick
+    why = (f"the client's address became unreachable ({remote.failure})" if remote.failure is not None
+           else f"the client sent no command for {settings.client_timeout:g} s")
+    supervisor = loop.supervisor
+    if supervisor is None:
+        valves = "no supervisor ([safety] enabled = false): the valves held the last duties"
+    elif supervisor.state is not None:
+        valves = f"the supervisor's safe state {supervisor.state}"
+    else:
+        valves = "the supervisor did not trip"
+    return f"{why} at tick {tick} (t = {tick * loop.sample_time:.2f} s); the run ended in {valves}"
+
 
 
 def _run(loop: ClosedLoop, remote: RemoteController) -> tuple[Outcome, BaseException | None]:
@@ -110,6 +126,9 @@ def _run(loop: ClosedLoop, remote: RemoteController) -> tuple[Outcome, BaseExcep
                 twin.step(duties, loop.sample_time - early * dt)
                 previous = duties
                 loop.observe()
+                if remote.defect is not None:
+                    loop.finish()
+                    return Outcome("server_error", loop.tick), remote.defect
                 if remote.lost:
                     loop.finish()
                     return Outcome("client_lost", loop.tick), None

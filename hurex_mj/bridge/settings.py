@@ -56,4 +56,20 @@ class BridgeSettings:
         return ipaddress.ip_address(self.host).is_loopback
 
 
-__all__ = ["BridgeSettings", "DEFAULT_PORT"]
+@dataclass(frozen=True)
+class ClientSettings:
+    """Where a bridge client finds its server, and how long it waits for it."""
+
+    host: str = declare("127.0.0.1", Text(r"[0-9A-Za-z:._-]+", "an IP address or a host name",
+                                          "the server's default address"), "the server's address")
+    port: int = declare(DEFAULT_PORT, Field("", 1, 65535, "the server's default port", integer=True),
+                        "the server's UDP port")
+    timeout: float = declare(10.0, Field("s", 0.0, 3600.0, "chosen: longer than the server's lockstep wait for "
+                                         "a command", low_open=True),
+                             "silence from the server (or no answer to HELLO) that ends the client")
+
+    def __post_init__(self) -> None:
+        check_declared(self, prefix="client.")
+
+
+__all__ = ["BridgeSettings", "ClientSettings", "DEFAULT_PORT"]

@@ -3,29 +3,31 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 from hurex_mj.bridge.client import BridgeError
 from hurex_mj.bridge.drive import drive
-from hurex_mj.bridge.settings import BridgeSettings
+from hurex_mj.bridge.settings import ClientSettings
 from hurex_mj.cli.common import EXIT_OK, Command, CommandFailed, field_type
 from hurex_mj.controllers import CONTROLLERS
-from hurex_mj.core.fields import Choice, Field, declared
+from hurex_mj.core.fields import Choice, declared
 from hurex_mj.sim.scenario import load_scenario
-
-TIMEOUT = Field("s", 0.0, 3600.0, "chosen", low_open=True)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    specs = declared(BridgeSettings)
+    specs = declared(ClientSettings)
     parser.add_argument("scenario", help="the scenario the server serves (its controller is built from it)")
     parser.add_argument("--controller", required=True, type=field_type(Choice(tuple(CONTROLLERS)), "a controller name"),
                         help=f"controller name, one of {', '.join(CONTROLLERS)}")
-    parser.add_argument("--host", type=field_type(specs["host"], "an address"), default=BridgeSettings.host,
-                        help=f"the server's address (default {BridgeSettings.host})")
-    parser.add_argument("--port", type=field_type(specs["port"], "a port"), default=BridgeSettings.port,
-                        help=f"the server's UDP port (default {BridgeSettings.port})")
-    parser.add_argument("--timeout", type=field_type(TIMEOUT, "a number of seconds"), default=10.0,
-                        help=f"silence from the server that ends the client, s ({TIMEOUT.range_text()}; default 10)")
+    for name in ("host", "port", "timeout"):
+        spec = specs[name]
+        parser.add_argument(f"--{name}", type=field_type(spec, f"a value for --{name}"),
+                            default=getattr(ClientSettings, name),
+                            help=f"{_doc(name)} ({spec.describe()}; default {getattr(ClientSettings, name)})")
+
+
+def _doc(name: str) -> str:
+    return next(f.metadata["doc"] for f in dataclasses.fields(ClientSettings) if f.name == name)
 
 
 def handle(args: argparse.Namespace) -> int:

@@ -51,13 +51,13 @@ def handle(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     given = {name: getattr(args, name) for name in FLAGS.values() if getattr(args, name) is not None}
     settings = BridgeSettings(**given, allow_remote=args.allow_remote)
-    if not settings.loopback:
-        warnings.warn(f"binding {settings.host}, not loopback: any host that reaches it can send commands (they "
-                      "still need the session's token)")
     controller = args.controller or scenario.run.controllers[0]
     writable_folder(args.out, "--out")
 
     def ready(host: str, port: int) -> None:
+        if not settings.loopback:
+            warnings.warn(f"bound to {host}, not loopback: any host that reaches it can send commands (they still "
+                          "need the session's token)")
         print(f"{PROG} serve: listening on {host}:{port}", file=sys.stderr, flush=True)
 
     try:

@@ -62,7 +62,7 @@ def assert_same_run(record: dict, folder, scenario_name: str, controller: str, d
     for column in ("time", "reference", "knee", "knee_measured", "knee_velocity", "hip", "pressures_bar",
                    "cable_forces", "duties", "air_used"):
         np.testing.assert_array_equal(getattr(log, column), getattr(reference, column), err_msg=column)
-    assert log.events == reference.events
+    assert json_safe(log.events) == json_safe(reference.events)  # NaN values compare equal as null
     expected = run_record(reference, load_scenario(scenario_name), controller)
     on_disk = json.loads((folder / "metrics.json").read_text())
     for key, value in expected.items():
@@ -80,7 +80,8 @@ def test_lockstep_nominal_sine_is_the_in_process_run(tmp_path, controller) -> No
 
 
 @pytest.mark.parametrize("scenario_name", ["sine_encoder_spike", "sine_controller_missed_tick",
-                                           "sine_controller_late_tick", "gait_valve_stuck_open_inlet"])
+                                           "sine_controller_late_tick", "sine_controller_nonfinite",
+                                           "sine_load_cell_nan", "gait_valve_stuck_open_inlet"])
 def test_lockstep_fault_scenarios_give_the_in_process_events(tmp_path, scenario_name) -> None:
     """Sensor, controller and valve faults, each with its supervisor events: a missed tick
     of the scenario's controller faults sends no measurement, as the in-process controller
