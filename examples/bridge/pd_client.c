@@ -7,7 +7,8 @@
  *   hurex-mj serve nominal_sine &          # prints: hurex-mj serve: listening on HOST:PORT
  *   ./pd_client 127.0.0.1 47800 [kp kd]
  *
- * Session: HELLO (a random nonce) -> WELCOME (the nonce echoed, the session token); then
+ * Session: HELLO (a random nonce, sent again every HELLO_EVERY_S until answered) -> WELCOME
+ * (the nonce echoed, the session token); then
  * per tick MEASUREMENT (seq) -> COMMAND (the same seq, the token); END closes the session.
  * The law, on the measured knee and the reference the server sends:
  *
@@ -109,6 +110,7 @@ static const char *const END_REASONS[] = {"done", "client_lost", "interrupted", 
 #define DEFAULT_KP 20.0 /* duty per rad */
 #define DEFAULT_KD 1.0  /* duty per rad/s */
 #define TIMEOUT_S 5     /* a server silent this long is gone */
+#define HELLO_EVERY_S 1 /* HELLO again this often until answered (a datagram can be lost) */
 
 static const double PI = 3.14159265358979323846;
 
@@ -176,9 +178,17 @@ static uint64_t random_nonce(void) {
     return nonce;
 }
 
+static int set_timeout(int fd, int seconds) {
+    struct timeval timeout;
+    timeout.tv_sec = seconds;
+    timeout.tv_usec = 0;
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout) == 0) return 0;
+    fprintf(stderr, "pd_client: cannot set the receive timeout: %s\n", strerror(errno));
+    return -1;
+}
+
 static int open_socket(const char *host, const char *port) {
     struct addrinfo hints, *found, *ai;
-    struct timeval timeout = {TIMEOUT_S, 0};
     int fd = -1, status;
     memset(&hints, 0, sizeof hints);
     hints.ai_family = AF_UNSPEC;
@@ -200,26 +210,54 @@ static int open_socket(const char *host, const char *port) {
         fprintf(stderr, "pd_client: cannot reach %s:%s: %s\n", host, port, strerror(errno));
         return -1;
     }
-    if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout) != 0) {
-        fprintf(stderr, "pd_client: cannot set the receive timeout: %s\n", strerror(errno));
-        close(fd);
-        return -1;
-    }
     return fd;
 }
 
-/* One datagram into buf; -1 (with the message printed) on a timeout or a socket error. */
+/* One datagram into buf; -1 on the socket's timeout or an error (errno says which). */
 static ssize_t receive(int fd, unsigned char *buf) {
-    for (;;) {
-        ssize_t got = recv(fd, buf, MAX_DATAGRAM, 0);
-        if (got >= 0) return got;
-        if (errno == EINTR) continue;
-        if (errno == EAGAIN || errno == EWOULDBLOCK)
-            fprintf(stderr, "pd_client: no datagram from the server for %d s; giving up\n", TIMEOUT_S);
-        else
-            fprintf(stderr, "pd_client: receive failed: %s\n", strerror(errno));
-        return -1;
+    ssize_t got;
+    do got = recv(fd, buf, MAX_DATAGRAM, 0);
+    while (got < 0 && errno == EINTR);
+    return got;
+}
+
+static int timed_out(void) { return errno == EAGAIN || errno == EWOULDBLOCK; }
+
+/* Send HELLO every HELLO_EVERY_S s until the WELCOME to its nonce arrives in buf (0), a
+ * REJECT or TIMEOUT_S s without one (-1, with the message printed). A refused send or
+ * receive (no server bound yet: an ICMP "port unreachable") counts as no answer. */
+static int handshake(int fd, unsigned char *buf, uint64_t nonce, unsigned long *dropped) {
+    unsigned char hello[SIZE_HELLO] = {0};
+    put_header(hello, KIND_HELLO, 0);
+    put_le(hello + OFF_HELLO_NONCE, nonce, 8);
+    if (set_timeout(fd, HELLO_EVERY_S) != 0) return -1;
+    for (int waited = 0; waited < TIMEOUT_S; waited += HELLO_EVERY_S) {
+        if (send(fd, hello, SIZE_HELLO, 0) != SIZE_HELLO && errno != ECONNREFUSED) {
+            fprintf(stderr, "pd_client: cannot send HELLO: %s\n", strerror(errno));
+            return -1;
+        }
+        for (;;) {
+            ssize_t got = receive(fd, buf);
+            int kind;
+            if (got < 0) {
+                if (timed_out() || errno == ECONNREFUSED) break; /* HELLO again */
+                fprintf(stderr, "pd_client: receive failed: %s\n", strerror(errno));
+                return -1;
+            }
+            kind = kind_of(buf, got, 0, 1);
+            if (kind == KIND_REJECT && get_le(buf + OFF_REJECT_NONCE, 8) == nonce) {
+                fprintf(stderr, "pd_client: the server refused the session (%s; it speaks version %u, this "
+                                "client %d)\n", buf[OFF_REJECT_REASON] == 0 ? "wrong version" : "it already has a client",
+                        (unsigned)get_le(buf + OFF_REJECT_SERVER_VERSION, 2), WIRE_VERSION);
+                return -1;
+            }
+            if (kind == KIND_WELCOME && get_le(buf + OFF_WELCOME_NONCE, 8) == nonce)
+                return set_timeout(fd, TIMEOUT_S);
+            ++*dropped; /* not the answer to this HELLO */
+        }
     }
+    fprintf(stderr, "pd_client: no answer to HELLO for %d s; is `hurex-mj serve` running there?\n", TIMEOUT_S);
+    return -1;
 }
 
 static int parse_gain(const char *text, double *gain) {
@@ -253,27 +291,8 @@ int main(int argc, char **argv) {
     }
     if ((fd = open_socket(argv[1], argv[2])) < 0) return 1;
 
-    /* handshake */
     nonce = random_nonce();
-    memset(buf, 0, SIZE_HELLO);
-    put_header(buf, KIND_HELLO, 0);
-    put_le(buf + OFF_HELLO_NONCE, nonce, 8);
-    if (send(fd, buf, SIZE_HELLO, 0) != SIZE_HELLO) {
-        fprintf(stderr, "pd_client: cannot send HELLO: %s\n", strerror(errno));
-        return 1;
-    }
-    for (;;) {
-        if ((got = receive(fd, buf)) < 0) return 1;
-        kind = kind_of(buf, got, 0, 1);
-        if (kind == KIND_REJECT && get_le(buf + OFF_REJECT_NONCE, 8) == nonce) {
-            fprintf(stderr, "pd_client: the server refused the session (%s; it speaks version %u, this client %d)\n",
-                    buf[OFF_REJECT_REASON] == 0 ? "wrong version" : "it already has a client",
-                    (unsigned)get_le(buf + OFF_REJECT_SERVER_VERSION, 2), WIRE_VERSION);
-            return 1;
-        }
-        if (kind == KIND_WELCOME && get_le(buf + OFF_WELCOME_NONCE, 8) == nonce) break;
-        ++dropped; /* not the answer to this HELLO */
-    }
+    if (handshake(fd, buf, nonce, &dropped) != 0) return 1;
     token = get_le(buf + OFF_HEADER_TOKEN, 8);
     {
         char scenario[SCENARIO_BYTES + 1] = {0};
@@ -286,7 +305,13 @@ int main(int argc, char **argv) {
 
     /* one COMMAND per MEASUREMENT, until END */
     for (;;) {
-        if ((got = receive(fd, buf)) < 0) return 1;
+        if ((got = receive(fd, buf)) < 0) {
+            if (timed_out())
+                fprintf(stderr, "pd_client: no datagram from the server for %d s; giving up\n", TIMEOUT_S);
+            else
+                fprintf(stderr, "pd_client: receive failed: %s\n", strerror(errno));
+            return 1;
+        }
         kind = kind_of(buf, got, token, 0);
         if (kind == KIND_END) {
             unsigned reason = buf[OFF_END_REASON];

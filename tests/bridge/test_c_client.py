@@ -233,9 +233,10 @@ def test_the_c_client_gives_up_on_a_silent_server(pd_client) -> None:
 
 
 def test_the_c_client_answers_a_repeated_measurement_once(pd_client) -> None:
-    """A scripted server: a MEASUREMENT sent twice gets the same COMMAND twice and is one
-    tick, a stale one and a wrong token get nothing, a jump in seq is answered; after END
-    the client prints the ticks and the RMSE of the readings it answered."""
+    """A scripted server: an unanswered HELLO comes again with its nonce; a MEASUREMENT sent
+    twice gets the same COMMAND twice and is one tick, a stale one and a wrong token get
+    nothing, a jump in seq is answered; after END the client prints the ticks and the RMSE
+    of the readings it answered."""
     token = 0x1234_5678_9ABC_DEF0
     readings = {0: (0.01, 0.0), 3: (0.02, 0.1)}  # seq -> (knee, knee_velocity); reference 0.03 rad, 0.2 rad/s
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as server:
@@ -244,8 +245,9 @@ def test_the_c_client_answers_a_repeated_measurement_once(pd_client) -> None:
         client = subprocess.Popen([str(pd_client), "127.0.0.1", str(server.getsockname()[1]), "20", "1"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
+            hello = wire.parse(server.recvfrom(wire.MAX_SIZE)[0])[1]  # not answered: "lost"
             data, peer = server.recvfrom(wire.MAX_SIZE)
-            hello = wire.parse(data)[1]
+            assert wire.parse(data) == (wire.HELLO, hello), "the second HELLO is not the first again"
             server.sendto(wire.pack(wire.WELCOME, token, nonce=hello["nonce"], sample_time=0.01, n_ticks=4, clock=0,
                                     deadline=5.0, held_ticks=1, scenario=wire.encode_name("scripted")), peer)
 
