@@ -141,3 +141,25 @@ def test_a_real_time_command_wait_never_exceeds_the_watchdog(tmp_path):
         client.run(lambda tick: (0.0, 0.0))
     server.join()
     assert welcome.sample_time == 0.02 and welcome.deadline == pytest.approx(0.01)
+
+
+def test_the_python_example_client_tracks_the_sine(tmp_path):
+    """examples/bridge/pd_client.py's policy through the bridge: every tick answered, and its
+    own error record is the run's (nominal_sine's sensors are ideal)."""
+    import math
+    import runpy
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "bridge" / "pd_client.py"
+    if not example.exists():
+        pytest.skip(f"{example} is not here (an installed package without the checkout)")
+    policy = runpy.run_path(str(example))["pd_policy"](4.0, 0.4)
+    server = Server(tmp_path, 2.0)
+    with BridgeClient("127.0.0.1", server.port, timeout=5.0) as client:
+        summary = client.run(policy)
+    record = server.join()["record"]
+    rmse = math.degrees(math.sqrt(sum(e * e for e in policy.errors) / len(policy.errors)))
+    assert summary.ticks == len(policy.errors) == 200
+    errors_deg = [math.degrees(e) for e in policy.errors]
+    assert max(abs(e) for e in errors_deg) <= record["max_abs_error_deg"] + 1e-9
+    assert rmse == pytest.approx(record["rmse_deg"], rel=0.05)  # the run's RMSE also counts its final state
