@@ -3,7 +3,7 @@
 Start the plant, then this client (two shells):
 
     hurex-mj serve nominal_sine --controller ff_pid
-    python examples/bridge/pd_client.py            # or: --port P --kp 4 --kd 0.4
+    python examples/bridge/pd_client.py            # or: --port P --kp 20 --kd 1
 
 The policy gets each tick's sensor readings and reference sample (SI units, the twin's
 convention: knee + = flexion) and answers the two valve duties in [-1, 1] (+ fills,
@@ -37,8 +37,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=47800)
-    parser.add_argument("--kp", type=float, default=4.0, help="duty per rad of error")
-    parser.add_argument("--kd", type=float, default=0.4, help="duty per rad/s of error")
+    parser.add_argument("--kp", type=float, default=20.0, help="duty per rad of error")
+    parser.add_argument("--kd", type=float, default=1.0, help="duty per rad/s of error")
     args = parser.parse_args()
     policy = pd_policy(args.kp, args.kd)
     with BridgeClient(args.host, args.port) as client:

@@ -1,4 +1,4 @@
-"""The bridge: the twin as a plant for an external controller over UDP (``hurex-mj serve`` / ``drive``).
+"""Layer 8, bridge: the twin as a plant for an external controller over UDP (``hurex-mj serve`` / ``drive``).
 
 | module | job |
 |---|---|

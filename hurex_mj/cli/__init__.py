@@ -1,4 +1,4 @@
-"""Layer 8, cli: the ``hurex-mj`` command line, one argparse tree for every subcommand (:mod:`hurex_mj.cli.app`)."""
+"""Layer 9, cli: the ``hurex-mj`` command line, one argparse tree for every subcommand (:mod:`hurex_mj.cli.app`)."""
 
 from __future__ import annotations
 

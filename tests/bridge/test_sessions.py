@@ -153,7 +153,7 @@ def test_the_python_example_client_tracks_the_sine(tmp_path):
     example = Path(__file__).resolve().parents[2] / "examples" / "bridge" / "pd_client.py"
     if not example.exists():
         pytest.skip(f"{example} is not here (an installed package without the checkout)")
-    policy = runpy.run_path(str(example))["pd_policy"](4.0, 0.4)
+    policy = runpy.run_path(str(example))["pd_policy"](20.0, 1.0)
     server = Server(tmp_path, 2.0)
     with BridgeClient("127.0.0.1", server.port, timeout=5.0) as client:
         summary = client.run(policy)
