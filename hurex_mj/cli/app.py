@@ -6,7 +6,7 @@
 | `paper` | :mod:`hurex_mj.cli.paper` |
 | `scenarios`, `params`, `schema` | :mod:`hurex_mj.cli.info` |
 | `demo` | :mod:`hurex_mj.cli.demo` |
-| `bench` | :mod:`hurex_mj.cli.bench` |
+| `bench`, `bench-bridge` | :mod:`hurex_mj.cli.bench` |
 | `soak` | :mod:`hurex_mj.cli.soak` |
 | `video SCENARIO` | :mod:`hurex_mj.cli.video` |
 | `identify pma`, `identify device` | :mod:`hurex_mj.cli.identify` |
@@ -55,6 +55,7 @@ COMMANDS: dict[str, Command] = {
     "schema": info.SCHEMA,
     "demo": demo.COMMAND,
     "bench": bench.COMMAND,
+    "bench-bridge": bench.BRIDGE,
     "soak": soak.COMMAND,
     "video": video.COMMAND,
     "identify": identify.COMMAND,

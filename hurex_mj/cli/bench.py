@@ -1,4 +1,4 @@
-"""``hurex-mj bench``: every speed figure of the twin in one run, as a table and as JSON."""
+"""``hurex-mj bench`` and ``hurex-mj bench-bridge``: the twin's speed figures, and the bridge's real-time figures, each as a table and as JSON."""
 
 from __future__ import annotations
 
@@ -6,10 +6,12 @@ import argparse
 from pathlib import Path
 
 from hurex_mj.bench.speed import format_table, run_all
-from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
+from hurex_mj.bridge import benchmark
+from hurex_mj.cli.common import EXIT_OK, Command, CommandFailed, field_type, output_path
 from hurex_mj.core.fields import Field
-from hurex_mj.core.files import writable_file, write_json
+from hurex_mj.core.files import writable_file, writable_folder, write_json
 from hurex_mj.core.units import LONGEST_RUN_S
+from hurex_mj.sim.schema import DURATION
 
 SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds per stepping case and per batch run", low_open=True)
 LOOP_SECONDS = Field("s", 0.0, LONGEST_RUN_S, "simulated seconds of the closed-loop case", low_open=True)
@@ -42,3 +44,30 @@ def handle(args: argparse.Namespace) -> int:
 
 COMMAND = Command("speed benchmark of the twin (native and Python backends, batch, compile time)", add_arguments,
                   handle)
+
+
+def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"), default=20.0,
+                        help=f"simulated seconds per served run, {DURATION.range_text()} (default 20; a "
+                             "real-time run lasts as many wall seconds)")
+    parser.add_argument("--out", type=output_path, default=Path("out/bench/bridge"),
+                        help="folder of the served runs' files, one per clock (default: out/bench/bridge)")
+    parser.add_argument("--json", type=output_path, default=Path("out/bench/bridge.json"),
+                        help="where the figures are written as JSON (default: out/bench/bridge.json)")
+
+
+def handle_bridge(args: argparse.Namespace) -> int:
+    writable_file(args.json, "--json")  # before the minutes of measuring
+    writable_folder(args.out, "--out")
+    try:
+        figures = benchmark.run_benchmark(args.duration, args.out)
+    except benchmark.BenchmarkError as exc:
+        raise CommandFailed(str(exc)) from None
+    print(benchmark.format_table(figures))
+    write_json(args.json, figures)
+    print(f"\nfigures written to {args.json}")
+    return EXIT_OK
+
+
+BRIDGE = Command("real-time benchmark of the bridge (serve + drive at 100 Hz and 1 kHz, lockstep and real time: "
+                 "period jitter, command latency, RMSE)", add_bridge_arguments, handle_bridge)
