@@ -172,7 +172,6 @@ def run_figures(record: dict) -> dict:
             "wall_s": wall, "ticks_per_s": bridge["ticks_run"] / wall if wall > 0 else float("nan"),
             "period_jitter_us": bridge.get("period_jitter_us", {"count": 0}), "latency_us": bridge["latency_us"],
             "held_ticks": bridge["held_ticks"], "missed_ticks": bridge["missed_ticks"],
-            "read_late_ticks": bridge.get("read_late_ticks"),
             "dropped_total": bridge["dropped_total"], "dropped": bridge["dropped"],
             "commands_accepted": bridge["commands_accepted"], "event_count": record["event_count"],
             "rmse_deg": record["rmse_deg"], "load_1min": record["load"], "exit": record["exit"]}

@@ -8,7 +8,7 @@ sends the tick's MEASUREMENT and returns the client's duties:
 | clock | the measurement is sent | a command is taken until | no command in time |
 |---|---|---|---|
 | lockstep | at once | `client_timeout` after the send (the measurement re-sent every :data:`RESEND_S`) | None (the supervisor's missed-tick safe state) and the client is :attr:`lost` |
-| realtime | at wall time ``T0 + k * sample_time`` | `deadline` x the period after the send, and half a physics step before the tick's end | the last duties for `held_ticks` ticks (counted `held`), then None (counted `missed`); a command the server reads only after its wait is none in time (counted `read_late` too) |
+| realtime | at wall time ``T0 + k * sample_time`` | `deadline` x the period after the send, and half a physics step before the tick's end | the last duties for `held_ticks` ticks (counted `held`), then None (counted `missed`) |
 
 In real time the command takes effect at the physics step nearest its arrival:
 :attr:`early_steps` says how many physics steps of the tick the valves still held the
@@ -60,7 +60,7 @@ class RemoteController:
         self.latency = 0.0
         self.early_steps = 0
         self.lost = False
-        self.held = self.missed = self.read_late = 0
+        self.held = self.missed = 0
         self._without = 0  # ticks in a row without a command
         self._last: tuple[float, float] = (0.0, 0.0)
         self._start: float | None = None
@@ -94,14 +94,7 @@ class RemoteController:
             self.endpoint.resend_measurement()
 
     def _realtime_command(self, seq: int, sent: float):
-        until = sent + self._wait
-        command = self.endpoint.receive_command(seq, until)
-        if command is not None and command.arrival > until:
-            # read after its wait: the server ran late (descheduled), and its arrival is only
-            # known as the read's; taken, it would be a late tick the client did not cause
-            self.read_late += 1
-            return None
-        return command
+        return self.endpoint.receive_command(seq, sent + self._wait)
 
     def _without_command(self) -> tuple[float, float] | None:
         self.latency, self.early_steps = 0.0, 0
@@ -150,8 +143,7 @@ class RemoteController:
 
     def figures(self) -> dict:
         """The session's timing figures: command latency and (real time) the send period's jitter, us."""
-        out = {"held_ticks": self.held, "missed_ticks": self.missed, "read_late_ticks": self.read_late,
-               "latency_us": _stats(self.latencies * 1e6)}
+        out = {"held_ticks": self.held, "missed_ticks": self.missed, "latency_us": _stats(self.latencies * 1e6)}
         if self.realtime:  # between consecutive ticks only (a skipped tick leaves a NaN)
             out["period_jitter_us"] = _stats(np.abs(np.diff(self.send_times) - self.sample_time) * 1e6)
         return out
