@@ -68,11 +68,7 @@ class RemoteController:
 
     def step(self, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
         seq = int(round(t / self.sample_time))
-        values = self._values(t, measurement, reference)
-        # the tick's time is the send's start: on loopback the send itself wakes the client, so
-        # its return can wait for the client's CPU, which is the exchange's time, not the tick's
-        sent = time.perf_counter()
-        self.endpoint.send_measurement(seq, values)
+        sent = self.endpoint.send_measurement(seq, self._values(t, measurement, reference))
         self.send_times[seq] = sent
         command = self._realtime_command(seq, sent) if self.realtime else self._lockstep_command(seq, sent)
         if command is None:
