@@ -89,7 +89,11 @@ class RemoteController:
         return None
 
     def _exchange(self, seq: int, t: float, measurement: Any, reference: Any) -> tuple[float, float] | None:
-        sent = self.endpoint.send_measurement(seq, self._values(t, measurement, reference))
+        values = self._values(t, measurement, reference)
+        # the tick's time is the send's start: on loopback the send itself wakes the client, so
+        # its return can wait for the client's CPU, which is the exchange's time, not the tick's
+        sent = time.perf_counter()
+        self.endpoint.send_measurement(seq, values)
         if self._last_heard is None:
             self._last_heard = sent
         self.send_times[seq] = sent
