@@ -11,7 +11,9 @@
         summary = client.run(pd)       # until the server's END
 
 A measurement the server sends again (its command was lost) gets the same command again,
-without asking the policy: the policy sees every tick once, in order.
+without asking the policy: the policy sees every tick at most once, in order. A client that
+fell behind (in real time) answers the newest measurement queued and skips the older ones
+(counted in the summary): an answer to a stale tick would only be dropped as late.
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ class Summary:
     ticks: int
     reason: str
     server_ticks: int
+    skipped: int = 0  # measurements left unanswered because a newer one was already queued
 
 
 Policy = Callable[[Tick], tuple[float, float]]
@@ -90,6 +93,7 @@ class BridgeClient:
         self.timeout = float(timeout)
         self.welcome: Welcome | None = None
         self._last: tuple[int, bytes] | None = None
+        self.skipped = 0  # ticks the client never answered: it was behind, and answered a newer one
 
     def __enter__(self) -> "BridgeClient":
         return self
@@ -104,6 +108,7 @@ class BridgeClient:
         """Say HELLO (repeated until answered) and return the server's WELCOME."""
         nonce = secrets.randbits(64)
         self.welcome, self._last = None, None  # a new session forgets the last one's ticks
+        self.skipped = 0
         hello = wire.pack(wire.HELLO, nonce=nonce)
         until = time.monotonic() + self.timeout
         while time.monotonic() < until:
@@ -133,11 +138,11 @@ class BridgeClient:
             if got is None:
                 raise BridgeError(f"the server at {self._where()} sent nothing for {self.timeout:g} s "
                                   f"(after {ticks} ticks)")
-            layout, values = got
+            layout, values = self._newest(*got)
             if values["token"] != self.welcome.token:
                 continue
             if layout is wire.END:
-                return Summary(ticks, _named(values["reason"], wire.END_REASONS), values["ticks"])
+                return Summary(ticks, _named(values["reason"], wire.END_REASONS), values["ticks"], self.skipped)
             if layout is not wire.MEASUREMENT:
                 continue
             seq = values["seq"]
@@ -148,6 +153,30 @@ class BridgeClient:
             duties = policy(_tick(values))
             self.send(seq, duties)
             ticks += 1
+
+    def _newest(self, layout: wire.Layout, values: dict) -> tuple[wire.Layout, dict]:
+        """The newest of this datagram and those already queued behind it: a client that fell
+        behind answers the server's latest tick, not a stale one (an END wins over everything)."""
+        self._sock.setblocking(False)
+        try:
+            while layout is not wire.END:
+                try:
+                    data, sender = self._sock.recvfrom(4096)
+                except (BlockingIOError, ConnectionError):
+                    break
+                if sender[:2] != self.server:
+                    continue
+                try:
+                    later, later_values = wire.parse(data)
+                except wire.WireError:
+                    continue
+                if later is wire.END or (later is wire.MEASUREMENT and layout is wire.MEASUREMENT
+                                         and later_values["seq"] > values["seq"]):
+                    self.skipped += layout is wire.MEASUREMENT and later is wire.MEASUREMENT
+                    layout, values = later, later_values
+        finally:
+            self._sock.setblocking(True)
+        return layout, values
 
     def send(self, seq: int, duties: tuple[float, float]) -> None:
         """The COMMAND for tick `seq`."""

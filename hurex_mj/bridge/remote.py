@@ -10,7 +10,10 @@ sends the tick's MEASUREMENT and returns the client's duties:
 | lockstep | at once | `client_timeout` after the send (the measurement re-sent every :data:`RESEND_S`) | None (the supervisor's missed-tick safe state) and the client is :attr:`lost` |
 | realtime | at wall time ``T0 + k * sample_time`` | `deadline` x the period after the send, and half a physics step before the tick's end | the last duties for `held_ticks` ticks (counted `held`), then None (counted `missed`) |
 
-In real time the command takes effect at the physics step nearest its arrival:
+In real time, a server a whole tick behind its schedule (descheduled by the machine) lets
+the plant's clock slip by that much rather than send the missed ticks in a burst (counted
+in ``slips``, ``slipped_s``): the controller always sees one tick per period.
+The command takes effect at the physics step nearest its arrival:
 :attr:`early_steps` says how many physics steps of the tick the valves still held the
 previous duties (the server steps those first). The latency the watchdog sees is the
 command's arrival after the send in real time, 0 in lockstep (the plant's time stands
@@ -66,7 +69,8 @@ class RemoteController:
         self.lost_at: int | None = None  # the tick whose command never came
         self.failure: BaseException | None = None  # the socket's error that lost the client
         self.defect: BaseException | None = None  # a bug of the bridge's own, raised by the server
-        self.held = self.missed = 0
+        self.held = self.missed = self.slips = 0
+        self.slipped = 0.0  # s the plant's clock fell behind the wall clock, in all
         self._without = 0  # ticks in a row without a command
         self._last: tuple[float, float] = (0.0, 0.0)
         self._start: float | None = None
@@ -143,6 +147,11 @@ class RemoteController:
         if self._start is None:
             self._start = now - seq * self.sample_time
         target = self._start + seq * self.sample_time
+        if now - target > self.sample_time:  # a whole tick behind: the clock slips (module docstring)
+            self._start += now - target
+            self.slips += 1
+            self.slipped += now - target
+            target = now
         polled = min(POLL_S, 0.2 * self.sample_time)
         if target - now > polled:
             time.sleep(target - now - polled)
@@ -166,6 +175,8 @@ class RemoteController:
     def figures(self) -> dict:
         """The session's timing figures: command latency and (real time) the send period's jitter, us."""
         out = {"held_ticks": self.held, "missed_ticks": self.missed, "latency_us": _stats(self.latencies * 1e6)}
+        if self.realtime:
+            out.update(slips=self.slips, slipped_s=self.slipped)
         if self.realtime:  # between consecutive ticks only (a skipped tick leaves a NaN)
             out["period_jitter_us"] = _stats(np.abs(np.diff(self.send_times) - self.sample_time) * 1e6)
         return out

@@ -163,3 +163,36 @@ def test_the_python_example_client_tracks_the_sine(tmp_path):
     errors_deg = [math.degrees(e) for e in policy.errors]
     assert max(abs(e) for e in errors_deg) <= record["max_abs_error_deg"] + 1e-9
     assert rmse == pytest.approx(record["rmse_deg"], rel=0.05)  # the run's RMSE also counts its final state
+
+
+def test_a_client_behind_answers_the_newest_measurement_and_counts_what_it_skipped():
+    """Three measurements queued at once (a server that caught up): the policy sees only the
+    newest, the command is for its tick, and the two older ones are counted as skipped."""
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    server.settimeout(5.0)
+    token, seen, answers = 99, [], {}
+    client = BridgeClient("127.0.0.1", server.getsockname()[1], timeout=5.0)
+
+    def script() -> None:
+        data, address = server.recvfrom(4096)
+        nonce = wire.parse(data)[1]["nonce"]
+        server.sendto(wire.pack(wire.WELCOME, token, nonce=nonce, sample_time=0.01, n_ticks=10, clock=1,
+                                deadline=0.008, held_ticks=1, scenario=b"scripted"), address)
+        time.sleep(0.2)  # the client waits in run(): all three are queued before it reads one
+        values = {slot.name: 0.0 for slot in wire.MEASUREMENT.slots if slot.code == "d"}
+        for seq in range(3):
+            server.sendto(wire.pack(wire.MEASUREMENT, token, seq=seq, safe_state=0, last_cause=0,
+                                    **{**values, "time": seq * 0.01}), address)
+        answers.update(wire.parse(server.recvfrom(4096)[0])[1])
+        server.sendto(wire.pack(wire.END, token, ticks=3, reason=0), address)
+
+    thread = threading.Thread(target=script, daemon=True)
+    thread.start()
+    client.connect()
+    time.sleep(0.1)
+    summary = client.run(lambda tick: seen.append(tick.seq) or (0.0, 0.0))
+    thread.join(5)
+    client.close()
+    server.close()
+    assert seen == [2] and answers["seq"] == 2 and (summary.ticks, summary.skipped) == (1, 2)
