@@ -92,7 +92,8 @@ class ServerEndpoint:
                 raise NoClient(f"no client said HELLO within {timeout:g} s on {self.host}:{self.port}")
             data, sender = got
             version = wire.hello_version(data)
-            if version is not None and version != wire.VERSION and len(data) == wire.HELLO.size:
+            # another version's HELLO may be longer (fields added); its nonce is where this version's is
+            if version is not None and version != wire.VERSION and len(data) >= wire.HELLO.size:
                 nonce = int.from_bytes(data[16:24], "little")
                 self._sock.sendto(wire.pack(wire.REJECT, nonce=nonce, server_version=wire.VERSION,
                                             reason=wire.REJECT_REASONS.index("wrong_version")), sender)
@@ -146,7 +147,7 @@ class ServerEndpoint:
         drop = self.counts.dropped
         if sender[:2] != self.client[:2]:
             drop["wrong_sender"] += 1
-            if wire.hello_version(data) is not None and len(data) == wire.HELLO.size:  # a second client: say why
+            if wire.hello_version(data) is not None and len(data) >= wire.HELLO.size:  # a second client: say why
                 self._sock.sendto(wire.pack(wire.REJECT, nonce=int.from_bytes(data[16:24], "little"),
                                             server_version=wire.VERSION, reason=wire.REJECT_REASONS.index("busy")),
                                   sender)
