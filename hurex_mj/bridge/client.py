@@ -171,7 +171,10 @@ class BridgeClient:
                 continue
             try:
                 return wire.parse(data)
-            except wire.WireError:
+            except wire.WireError as exc:  # a server of another version still says so
+                reject = wire.parse_reject(data) if exc.reason == "wrong_version" else None
+                if reject is not None:
+                    return wire.REJECT, reject
                 continue
 
     def _where(self) -> str:

@@ -12,7 +12,8 @@ then per tick the server sends ``MEASUREMENT`` (sequence number = tick index) an
 client answers ``COMMAND`` with the same sequence number and the token; ``END`` closes the
 session. The safe-state and cause codes are positions in :data:`SAFE_STATE_CODES` and
 :data:`CAUSE_CODES` (0: none); a change of either, or of any layout, is a new
-:data:`VERSION`.
+:data:`VERSION`, except HELLO's and REJECT's: they keep their layout in every version, so
+that a client and a server of different versions still tell each other their versions.
 """
 
 from __future__ import annotations
@@ -212,6 +213,14 @@ def hello_version(data: bytes) -> int | None:
     return version if magic == MAGIC and kind == HELLO.kind else None
 
 
+def parse_reject(data: bytes) -> dict | None:
+    """The slot values of a REJECT of any version (None if `data` is none): a client reads the
+    refusal of a server of another version (:func:`parse` refuses its header)."""
+    if len(data) != REJECT.size or data[:4] != MAGIC or data[6] != REJECT.kind:
+        return None
+    return dict(zip(REJECT.names, REJECT.struct.unpack(data)))
+
+
 def encode_name(name: str) -> bytes:
     """`name` as WELCOME's scenario slot: UTF-8, cut at a character boundary to fit."""
     raw = name.encode("utf-8")[:NAME_BYTES]
@@ -253,5 +262,5 @@ def markdown_tables() -> str:
 
 __all__ = ["MAGIC", "VERSION", "SAFE_STATE_CODES", "CAUSE_CODES", "CLOCKS", "END_REASONS", "REJECT_REASONS",
            "Slot", "Layout", "HELLO", "WELCOME", "REJECT", "MEASUREMENT", "COMMAND", "END", "LAYOUTS", "MAX_SIZE",
-           "MALFORMED", "REFERENCE_SLOTS", "WireError", "pack", "parse", "hello_version", "encode_name", "decode_name", "code_of",
+           "MALFORMED", "REFERENCE_SLOTS", "WireError", "pack", "parse", "hello_version", "parse_reject", "encode_name", "decode_name", "code_of",
            "name_of", "markdown_table", "markdown_tables"]
