@@ -107,8 +107,8 @@ class RemoteController:
     def _wait_for_tick(self, seq: int) -> None:
         """Sleep until tick `seq`'s wall time (the first tick sets the origin)."""
         now = time.perf_counter()
-        if self._start is None:
-            self._start = now - seq * self.sample_time
+        if self._start is None:  # the client's silence counts from here, not from the wait for its HELLO
+            self._start, self._last_heard = now - seq * self.sample_time, now
         target = self._start + seq * self.sample_time
         polled = min(POLL_S, 0.2 * self.sample_time)
         if target - now > polled:
