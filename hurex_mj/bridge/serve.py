@@ -79,8 +79,9 @@ def serve(scenario: Scenario, controller_name: str, settings: BridgeSettings, ou
     if error is not None:
         raise error
     if outcome.reason == "client_lost":
-        raise ClientLost(f"the client sent no command for {settings.client_timeout:g} s at tick {outcome.tick} "
-                         f"(t = {outcome.tick * loop.sample_time:.2f} s): the run ended in the supervisor's safe "
+        lost = outcome.tick - 1  # the tick it was lost at (outcome.tick counts the ticks run, that one included)
+        raise ClientLost(f"the client sent no command for {settings.client_timeout:g} s at tick {lost} "
+                         f"(t = {lost * loop.sample_time:.2f} s): the run ended in the supervisor's safe "
                          f"state; files in {out_dir / record['folder']}", record)
     return record
 
