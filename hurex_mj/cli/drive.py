@@ -8,6 +8,7 @@ from hurex_mj.bridge.client import BridgeError
 from hurex_mj.bridge.drive import drive
 from hurex_mj.bridge.settings import BridgeSettings
 from hurex_mj.cli.common import EXIT_OK, Command, CommandFailed, field_type
+from hurex_mj.cli.serve import address_type
 from hurex_mj.controllers import CONTROLLERS
 from hurex_mj.core.fields import Choice, Field, declared
 from hurex_mj.sim.scenario import load_scenario
@@ -20,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="the scenario the server serves (its controller is built from it)")
     parser.add_argument("--controller", required=True, type=field_type(Choice(tuple(CONTROLLERS)), "a controller name"),
                         help=f"controller name, one of {', '.join(CONTROLLERS)}")
-    parser.add_argument("--host", type=field_type(specs["host"], "an address"), default=BridgeSettings.host,
+    parser.add_argument("--host", type=address_type(specs["host"]), default=BridgeSettings.host,
                         help=f"the server's address (default {BridgeSettings.host})")
     parser.add_argument("--port", type=field_type(specs["port"], "a port"), default=BridgeSettings.port,
                         help=f"the server's UDP port (default {BridgeSettings.port})")

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import ipaddress
 import sys
 import warnings
 from pathlib import Path
+from typing import Callable
 
 from hurex_mj.bridge.endpoint import NoClient
 from hurex_mj.bridge.serve import ClientLost, serve
 from hurex_mj.bridge.settings import BridgeSettings
 from hurex_mj.cli.common import EXIT_OK, PROG, Command, CommandFailed, field_type, output_path
 from hurex_mj.controllers import CONTROLLERS
-from hurex_mj.core.fields import Choice, declared
+from hurex_mj.core.fields import Choice, Text, declared
 from hurex_mj.core.files import writable_folder
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.schema import DURATION
@@ -21,6 +23,22 @@ from hurex_mj.sim.schema import DURATION
 #: The settings given on the command line (every one of BridgeSettings), flag -> field.
 FLAGS = {"--host": "host", "--port": "port", "--clock": "clock", "--connect-timeout": "connect_timeout",
          "--client-timeout": "client_timeout", "--deadline": "deadline", "--held-ticks": "held_ticks"}
+
+
+def address_type(spec: Text) -> Callable[[str], str]:
+    """An argparse ``type=`` for ``--host``: `spec`'s text that is also an IP address (`spec`'s pattern
+    lets through text such as ``1.2.3`` that is not one)."""
+    text_type = field_type(spec, "an address")
+
+    def parse(text: str) -> str:
+        value = text_type(text)
+        try:
+            ipaddress.ip_address(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an IP address: {spec.describe()}") from None
+        return value
+    parse.__name__ = "an address"
+    return parse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     specs = declared(BridgeSettings)
     for flag, name in FLAGS.items():
         spec = specs[name]
-        parser.add_argument(flag, dest=name, type=field_type(spec, f"a value for {flag}"), default=None,
+        kind = address_type(spec) if name == "host" else field_type(spec, f"a value for {flag}")
+        parser.add_argument(flag, dest=name, type=kind, default=None,
                             help=f"{_doc(name)} "
                                  f"({spec.describe()}; default {getattr(BridgeSettings(), name)})")
     parser.add_argument("--allow-remote", action="store_true",
