@@ -104,7 +104,10 @@ class BridgeClient:
         hello = wire.pack(wire.HELLO, nonce=nonce)
         until = time.monotonic() + self.timeout
         while time.monotonic() < until:
-            self._sock.sendto(hello, self.server)
+            try:
+                self._sock.sendto(hello, self.server)
+            except OSError as exc:  # e.g. port 0, no route: no server can answer
+                raise BridgeError(f"cannot send to {self._where()}: {exc.strerror or exc}") from None
             got = self._receive(min(until, time.monotonic() + HELLO_EVERY_S))
             if got is None or got[1].get("nonce") != nonce:
                 continue

@@ -14,6 +14,8 @@ from hurex_mj.core.fields import Choice, Field, declared
 from hurex_mj.sim.scenario import load_scenario
 
 TIMEOUT = Field("s", 0.0, 3600.0, "chosen", low_open=True)
+#: The server's port: the bridge's ports but 0 (nothing can be sent to port 0).
+PORT = Field("-", 1, 65535, "UDP", integer=True)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"controller name, one of {', '.join(CONTROLLERS)}")
     parser.add_argument("--host", type=address_type(specs["host"]), default=BridgeSettings.host,
                         help=f"the server's address (default {BridgeSettings.host})")
-    parser.add_argument("--port", type=field_type(specs["port"], "a port"), default=BridgeSettings.port,
+    parser.add_argument("--port", type=field_type(PORT, "a port"), default=BridgeSettings.port,
                         help=f"the server's UDP port (default {BridgeSettings.port})")
     parser.add_argument("--timeout", type=field_type(TIMEOUT, "a number of seconds"), default=10.0,
                         help=f"silence from the server that ends the client, s ({TIMEOUT.range_text()}; default 10)")
