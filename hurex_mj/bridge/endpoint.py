@@ -62,6 +62,10 @@ class ServerEndpoint:
             self._sock.bind((settings.host, settings.port))
         except OSError as exc:
             self._sock.close()
+            if exc.errno == errno.EADDRNOTAVAIL:  # the address, not the port, is at fault
+                raise FieldError("bridge.host", settings.host, "an address of this machine",
+                                 f"{settings.host} is not an address of this machine ({exc.strerror}): choose "
+                                 "another --host") from None
             why = "is in use" if exc.errno == errno.EADDRINUSE else f"cannot be bound ({exc.strerror})"
             raise FieldError("bridge.port", settings.port, "a free UDP port, or 0 for any",
                              f"port {settings.port} on {settings.host} {why}: choose another --port, or 0 for any "
