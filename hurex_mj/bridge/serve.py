@@ -58,9 +58,9 @@ def serve(scenario: Scenario, controller_name: str, settings: BridgeSettings, ou
     :class:`ClientLost` (after writing the files) when the client stopped answering, and a
     PhysicallyImpossibleState or KeyboardInterrupt unchanged after writing the files.
     """
-    setup = build(scenario, controller_name, duration=duration)
     out_dir = Path(out_dir)
-    with ServerEndpoint(settings) as endpoint:
+    with ServerEndpoint(settings) as endpoint:  # bound first: a port in use is reported before any work
+        setup = build(scenario, controller_name, duration=duration)
         if on_ready is not None:
             on_ready(endpoint.host, endpoint.port)
         remote = RemoteController(endpoint, settings, setup.controller.sample_time, setup.twin.params.timestep,
