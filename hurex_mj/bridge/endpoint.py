@@ -2,7 +2,8 @@
 
 Only datagrams from the address that said HELLO and carrying the session token can reach
 the valves; every other datagram is dropped before its duties are read, and counted by
-why (:data:`DROPS`). Nothing a peer sends raises out of here.
+why (:data:`DROPS`); the client's own HELLO again (its WELCOME was lost) gets the WELCOME
+again. Nothing a peer sends raises out of here.
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ class ServerEndpoint:
         self.token = 0
         self._answered = bytearray()
         self._measurement = b""
+        self._welcome, self._nonce = b"", None
 
     def __enter__(self) -> "ServerEndpoint":
         return self
@@ -113,9 +115,11 @@ class ServerEndpoint:
             self.token = secrets.randbits(64) | 1  # a secret, not a simulation draw: never 0, the HELLO's token
             self.client = sender
             self._answered = bytearray(n_ticks)
-            self._sock.sendto(wire.pack(wire.WELCOME, self.token, nonce=values["nonce"], sample_time=sample_time,
-                                        n_ticks=n_ticks, clock=wire.CLOCKS.index(clock), deadline=deadline,
-                                        held_ticks=held_ticks, scenario=wire.encode_name(scenario)), sender)
+            self._nonce = values["nonce"]
+            self._welcome = wire.pack(wire.WELCOME, self.token, nonce=self._nonce, sample_time=sample_time,
+                                      n_ticks=n_ticks, clock=wire.CLOCKS.index(clock), deadline=deadline,
+                                      held_ticks=held_ticks, scenario=wire.encode_name(scenario))
+            self._sock.sendto(self._welcome, sender)
             return sender
 
     # ---- one tick ----
@@ -160,6 +164,9 @@ class ServerEndpoint:
         if message is None:
             return None
         layout, values = message
+        if layout is wire.HELLO and values["nonce"] == self._nonce:  # the client's HELLO again: its WELCOME was lost
+            self._sock.sendto(self._welcome, sender)
+            return None
         if layout is not wire.COMMAND:
             drop["unexpected_kind"] += 1
             return None
