@@ -37,6 +37,7 @@ _HEAD = struct.Struct("<4sHBBQ")
 N_TICKS = 10  # the endpoint-level fuzz's session
 CURRENT = 5  # the tick the endpoint waits for; 0, 1, 2 and 4 answered, 3 not (a command for it is late)
 ANSWERED = (0, 1, 2, 4)
+NONCE = 7  # the session's HELLO's
 
 
 def command(token: int, seq: int, duties=(0.1, -0.1)) -> bytes:
@@ -67,6 +68,8 @@ def expected_drop(data: bytes, token: int, seq: int, answered, n_ticks: int) -> 
         return "unknown_kind"
     if len(data) != sizes[kind]:
         return "truncated" if len(data) < sizes[kind] else "oversized"
+    if kind == 1 and struct.unpack_from("<Q", data, 16)[0] == NONCE:
+        return "welcome_again"  # not a drop: the client's HELLO again, its WELCOME was lost
     if kind != 4:
         return "unexpected_kind"
     if got_token != token:
@@ -96,10 +99,11 @@ class Session:
         self.address = ("127.0.0.1", self.endpoint.port)
 
     def handshake(self) -> "Session":
-        self.sock.sendto(wire.pack(wire.HELLO, nonce=7), self.address)
+        self.sock.sendto(wire.pack(wire.HELLO, nonce=NONCE), self.address)
         self.accept()
-        layout, values = wire.parse(self.sock.recvfrom(4096)[0])
-        assert layout is wire.WELCOME and values["nonce"] == 7
+        self.welcome = self.sock.recvfrom(4096)[0]
+        layout, values = wire.parse(self.welcome)
+        assert layout is wire.WELCOME and values["nonce"] == NONCE
         self.token = values["token"]
         for seq in ANSWERED:
             self.sock.sendto(command(self.token, seq), self.address)
@@ -195,6 +199,7 @@ def _commanded(seq, duties=(0.5, -0.5), token="session", resize=0, version=wire.
 @example(fuzz=_commanded(CURRENT, resize=5000)).via("beyond the receive buffer")
 @example(fuzz=_commanded(CURRENT, version=2)).via("wrong version")
 @example(fuzz=_commanded(CURRENT, kind=wire.HELLO.kind, resize=-16)).via("a HELLO mid-session")
+@example(fuzz=("header", (wire.MAGIC, 1, wire.HELLO.kind, 0, NONCE.to_bytes(8, "little"), 0))).via("HELLO again")
 @example(fuzz=("raw", b"")).via("empty")
 def test_a_datagram_from_the_client_reaches_the_valves_only_as_the_ticks_own_command(fuzz) -> None:
     """Any datagram from the client's own address while the server waits for tick 5: the server
@@ -214,7 +219,10 @@ def test_a_datagram_from_the_client_reaches_the_valves_only_as_the_ticks_own_com
         delta = Counter(session.endpoint.counts.dropped)
         delta.subtract(before)
         delta = +delta
-        if reason is None:
+        if reason == "welcome_again":
+            assert got.duties == (0.125, -0.125) and not delta
+            assert session.sock.recvfrom(4096)[0] == session.welcome
+        elif reason is None:
             values = wire.parse(data)[1]
             sent = (values["duty_flexor"], values["duty_extensor"])
             assert all(_same_bits(a, b) for a, b in zip(got.duties, sent))
@@ -243,7 +251,7 @@ def test_before_the_session_only_a_hello_opens_it(fuzz) -> None:
     try:
         data = _materialise(fuzz, 12345)
         session.sock.sendto(data, session.address)
-        session.sock.sendto(wire.pack(wire.HELLO, nonce=7), session.address)
+        session.sock.sendto(wire.pack(wire.HELLO, nonce=NONCE), session.address)
         session.accept()
         first = session.sock.recvfrom(4096)[0]
         head = _HEAD.unpack_from(data) if len(data) >= 16 else None
@@ -259,11 +267,11 @@ def test_before_the_session_only_a_hello_opens_it(fuzz) -> None:
             assert wire.REJECT_REASONS[values["reason"]] == "wrong_version"
             assert values["nonce"] == int.from_bytes(data[16:24], "little")
             layout, values = wire.parse(session.sock.recvfrom(4096)[0])
-            assert layout is wire.WELCOME and values["nonce"] == 7
+            assert layout is wire.WELCOME and values["nonce"] == NONCE
             assert session.endpoint.counts.dropped["wrong_version"] == dropped == 1
         else:
             layout, values = wire.parse(first)
-            assert layout is wire.WELCOME and values["nonce"] == 7
+            assert layout is wire.WELCOME and values["nonce"] == NONCE
             reason = expected_drop(data, -1, 0, (), N_TICKS)
             if reason in (None, "wrong_token"):  # a well-formed message of another kind than HELLO
                 reason = "unexpected_kind"
@@ -481,11 +489,13 @@ def test_a_client_lost_in_lockstep_ends_the_run_in_the_safe_state(server_thread,
     same_run(server.folder, record, reference, "nominal_sine", "ff_pid", rows=50)  # until then: the clean run
 
 
-def test_a_client_lost_in_real_time_is_in_the_safe_state_within_two_ticks(server_thread) -> None:
+@pytest.mark.parametrize("held", [1, 0])
+def test_a_client_lost_in_real_time_is_in_the_safe_state_within_two_ticks(server_thread, held) -> None:
     """Real time: no command after the client's last one: the valves hold its duties for
-    held_ticks (1) tick, then the supervisor's missed-tick safe state (hold: duties zero), so within
-    two ticks of the last command; the run ends after client_timeout of silence."""
-    server = server_thread("nominal_sine", duration=3.0, clock="realtime", client_timeout=0.3, held_ticks=1)
+    held_ticks ticks (1 by default), then the supervisor's missed-tick safe state (hold: duties
+    zero), so within held_ticks + 1 ticks of the last command; the run ends after client_timeout
+    of silence."""
+    server = server_thread("nominal_sine", duration=3.0, clock="realtime", client_timeout=0.3, held_ticks=held)
     answered: list[int] = []
     with BridgeClient("127.0.0.1", server.port, timeout=10.0) as client:
         with pytest.raises(Vanished):
@@ -494,13 +504,13 @@ def test_a_client_lost_in_real_time_is_in_the_safe_state_within_two_ticks(server
         server.result()
     bridge = caught.value.record["bridge"]
     assert bridge["ended"] == "client_lost" and bridge["clock"] == "realtime"
-    assert bridge["held_ticks"] >= 1 and bridge["missed_ticks"] >= 1
+    assert bridge["held_ticks"] >= held and bridge["missed_ticks"] >= 1
     log = RunLog.load_npz(server.folder / "log.npz")
     ts, last = 0.01, answered[-1]
     missed = [e for e in log.events if e["cause"] == "controller_missed_tick"]
     assert missed, log.events
     first = min(e["time_s"] for e in log.events)
-    assert missed[0]["time_s"] <= (last + 2) * ts + 1e-9  # within two ticks of the last command
+    assert missed[0]["time_s"] <= (last + held + 1) * ts + 1e-9  # within held_ticks + 1 ticks of the last command
     tripped = int(round(first / ts))
     np.testing.assert_array_equal(log.duties[tripped:], 0.0)  # hold from the trip to the run's end
     assert len(log.time) - 1 > last + 2, "the run ended before the safe state could be seen"
@@ -617,3 +627,51 @@ def test_bad_duties_are_handled_as_an_in_process_controllers(server_thread, same
     np.testing.assert_array_equal(log.duties[30], (1.0, -1.0))
     assert [(e["cause"], e["time_s"]) for e in log.events] == [("controller_nonfinite", pytest.approx(0.6))]
     np.testing.assert_array_equal(log.duties[60:], 0.0)
+
+
+# ---- a lossy network ----
+class LossyClient(BridgeClient):
+    """The shipped client on a network that loses datagrams: the first WELCOME, some MEASUREMENTs (the first
+    copy of each of `lose_measurements`) and some COMMANDs (the first of each of `lose_commands`) never arrive."""
+
+    def __init__(self, *args, lose_welcome: bool = False, lose_measurements=(), lose_commands=(), **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.lose_welcome = lose_welcome
+        self.lose_measurements, self.lose_commands = set(lose_measurements), set(lose_commands)
+        self.lost: Counter = Counter()
+
+    def _receive(self, until: float):
+        while True:
+            got = super()._receive(until)
+            if got is None:
+                return None
+            layout, values = got
+            if layout is wire.WELCOME and self.lose_welcome:
+                self.lose_welcome = False
+            elif layout is wire.MEASUREMENT and values["seq"] in self.lose_measurements:
+                self.lose_measurements.discard(values["seq"])
+            else:
+                return got
+            self.lost[layout.name] += 1
+
+    def send(self, seq: int, duties) -> None:
+        if seq not in self.lose_commands:
+            return super().send(seq, duties)
+        self.lose_commands.discard(seq)
+        self._last = (seq, command(self.welcome.token, seq, tuple(float(u) for u in duties)))
+        self.lost["COMMAND"] += 1
+
+
+def test_a_lockstep_run_survives_lost_datagrams(server_thread, same_run) -> None:
+    """Lockstep over a network that loses the WELCOME, measurements and commands: the server sends
+    the WELCOME again to its client's repeated HELLO and a measurement again when its command is
+    overdue, the client its command again: the run is the clean run."""
+    server = server_thread("nominal_sine", duration=1.0, client_timeout=10.0)
+    with LossyClient("127.0.0.1", server.port, timeout=10.0, lose_welcome=True, lose_measurements=(0, 17, 55),
+                     lose_commands=(3, 40, 99)) as client:
+        summary = client.run(_policy("nominal_sine"))
+    record = server.result()
+    assert client.lost == {"WELCOME": 1, "MEASUREMENT": 3, "COMMAND": 3}
+    assert summary.reason == "done" and record["bridge"]["resent"] >= 6
+    reference = run_scenario(load_scenario("nominal_sine"), "ff_pid", duration=1.0)
+    same_run(server.folder, record, reference, "nominal_sine", "ff_pid")
