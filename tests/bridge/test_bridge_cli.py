@@ -204,13 +204,16 @@ def test_serve_exits_1_when_the_client_vanishes(tmp_path, serve_process) -> None
     np.testing.assert_array_equal(log.duties[40:], 0.0)
 
 
-@pytest.mark.parametrize("where", ["waiting for a command", "free running"])
+@pytest.mark.parametrize("where", ["waiting for a command", "free running", "real time"])
 def test_ctrl_c_writes_whole_files_and_ends_the_session(tmp_path, serve_process, where) -> None:
-    """SIGINT mid-run, while the server waits for a command or anywhere in its loop: exit 130, the
-    run's folder holds whole files with ``bridge.ended == "interrupted"``, no staging folder is
-    left, and the client ends with the server's END (interrupted)."""
+    """SIGINT mid-run, while the server waits for a command, anywhere in its loop, or in real time
+    (mostly waiting for a tick's time): exit 130, the run's folder holds whole files with
+    ``bridge.ended == "interrupted"``, no staging folder is left, and the client ends with the
+    server's END (interrupted)."""
     out = tmp_path / "out"
-    server = serve_process(["nominal_sine", "--port", "0", "--duration", "60", "--no-figures", "--out", str(out)])
+    clock = ["--clock", "realtime"] if where == "real time" else []
+    server = serve_process(["nominal_sine", "--port", "0", "--duration", "60", "--no-figures", "--out", str(out),
+                            *clock])
     answered, result = [], {}
     blocked, released = threading.Event(), threading.Event()
     if where == "waiting for a command":

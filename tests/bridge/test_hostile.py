@@ -526,14 +526,14 @@ def test_a_real_time_client_that_connects_late_is_not_lost_at_its_first_slow_ans
 
     def slow_start(tick):
         if tick.seq == 0:
-            time.sleep(0.02)  # beyond the tick's deadline (0.8 x 10 ms)
+            time.sleep(0.012)  # beyond the tick's deadline (0.8 x 10 ms), answered before tick 1's
         return policy(tick)
 
     with BridgeClient("127.0.0.1", server.port, timeout=10.0) as client:
         summary = client.run(slow_start)
     record = server.result()
     assert record["bridge"]["ended"] == "done" and summary.reason == "done"
-    assert record["bridge"]["dropped"]["late"] >= 1
+    assert record["bridge"]["dropped"]["late"] >= 1 and record["bridge"]["held_ticks"] >= 1
 
 
 # ---- refusals and bad duties ----
