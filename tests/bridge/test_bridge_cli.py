@@ -113,7 +113,7 @@ def test_serve_on_every_address_warns(tmp_path, capsys) -> None:
 @pytest.mark.parametrize("flags, named", [
     (["--port", "0"], ["--port", "[1, 65535]"]),
     (["--port", "65536"], ["--port", "[1, 65535]"]),
-    (["--host", "abc"], ["--host", "IPv4 or IPv6"]),
+    (["--host", "no such host!"], ["--host", "an IP address or a host name"]),
     (["--timeout", "0"], ["--timeout", "(0, 3600]"]),
 ])
 def test_drive_rejects_bad_flags_in_one_line(capsys, flags, named) -> None:
@@ -179,12 +179,13 @@ def _client_thread(port: int, policy, result: dict) -> threading.Thread:
 
 
 def _whole_run(folder) -> tuple[dict, RunLog]:
-    """The run's files parse: metrics.json, log.npz, log.csv (one row per log row); no staging folder left."""
+    """The run's files parse: metrics.json, log.npz, log.csv (one row per log row); no other run folder (a
+    whole run's leaves no ``bridge.partial``, a broken one's no ``bridge``)."""
     metrics = json.loads((folder / "metrics.json").read_text())
     log = RunLog.load_npz(folder / "log.npz")
     rows = (folder / "log.csv").read_text().strip().splitlines()
     assert len(rows) == len(log.time) + 1
-    assert not list(folder.parent.parent.rglob("*.partial")), "a staging folder was left"
+    assert [p.name for p in folder.parent.iterdir()] == [folder.name]
     return metrics, log
 
 
@@ -207,9 +208,10 @@ def test_serve_exits_1_when_the_client_vanishes(tmp_path, serve_process) -> None
 @pytest.mark.parametrize("where", ["waiting for a command", "free running", "real time"])
 def test_ctrl_c_writes_whole_files_and_ends_the_session(tmp_path, serve_process, where) -> None:
     """SIGINT mid-run, while the server waits for a command, anywhere in its loop, or in real time
-    (mostly waiting for a tick's time): exit 130, the run's folder holds whole files with
-    ``bridge.ended == "interrupted"``, no staging folder is left, and the client ends with the
-    server's END (interrupted)."""
+    (mostly waiting for a tick's time): exit 130, the run up to then is kept aside in
+    ``bridge.partial/`` as whole files with ``bridge.ended == "interrupted"`` (no ``bridge/``: an
+    interrupted run never takes a run's place), and the client ends with the server's END
+    (interrupted)."""
     out = tmp_path / "out"
     clock = ["--clock", "realtime"] if where == "real time" else []
     server = serve_process(["nominal_sine", "--port", "0", "--duration", "60", "--no-figures", "--out", str(out),
@@ -233,7 +235,7 @@ def test_ctrl_c_writes_whole_files_and_ends_the_session(tmp_path, serve_process,
     assert "Traceback" not in err and "interrupted" in err
     assert "error" not in result, result.get("error")
     assert result["summary"].reason == "interrupted"
-    metrics, log = _whole_run(out / "nominal_sine" / "bridge")
+    metrics, log = _whole_run(out / "nominal_sine" / "bridge.partial")
     bridge = metrics["bridge"]
     assert bridge["ended"] == "interrupted" and bridge["ticks_planned"] == 6000
     # the tick being answered when the signal came is not run (in the first case: tick 100, whose command waited)

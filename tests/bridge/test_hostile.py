@@ -245,8 +245,9 @@ def test_a_datagram_from_the_client_reaches_the_valves_only_as_the_ticks_own_com
 @example(fuzz=("header", (wire.MAGIC, 1, wire.HELLO.kind, 0, bytes(8), 1))).via("an oversized HELLO")
 def test_before_the_session_only_a_hello_opens_it(fuzz) -> None:
     """Any datagram before the HELLO: a HELLO of this version opens the session (its nonce in
-    WELCOME), a HELLO header of another version gets REJECT naming this server's version, anything
-    else is dropped and counted once; the real HELLO after it is then answered."""
+    WELCOME), a HELLO header of another version (of any length: a later version's may be longer)
+    gets REJECT naming this server's version, anything else is dropped and counted once; the real
+    HELLO after it is then answered."""
     session = Session()
     try:
         data = _materialise(fuzz, 12345)
@@ -255,7 +256,7 @@ def test_before_the_session_only_a_hello_opens_it(fuzz) -> None:
         session.accept()
         first = session.sock.recvfrom(4096)[0]
         head = _HEAD.unpack_from(data) if len(data) >= 16 else None
-        is_hello = head is not None and head[0] == wire.MAGIC and head[2] == wire.HELLO.kind and len(data) >= 24
+        is_hello = head is not None and head[0] == wire.MAGIC and head[2] == wire.HELLO.kind
         dropped = sum(session.endpoint.counts.dropped.values())
         if is_hello and head[1] == wire.VERSION and len(data) == wire.HELLO.size:
             layout, values = wire.parse(first)
@@ -265,7 +266,7 @@ def test_before_the_session_only_a_hello_opens_it(fuzz) -> None:
             layout, values = wire.parse(first)
             assert layout is wire.REJECT and values["server_version"] == wire.VERSION
             assert wire.REJECT_REASONS[values["reason"]] == "wrong_version"
-            assert values["nonce"] == int.from_bytes(data[16:24], "little")
+            assert values["nonce"] == (int.from_bytes(data[16:24], "little") if len(data) >= 24 else 0)
             layout, values = wire.parse(session.sock.recvfrom(4096)[0])
             assert layout is wire.WELCOME and values["nonce"] == NONCE
             assert session.endpoint.counts.dropped["wrong_version"] == dropped == 1
