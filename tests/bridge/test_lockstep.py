@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import threading
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -20,15 +19,9 @@ from hurex_mj.bridge.drive import drive
 from hurex_mj.bridge.serve import serve
 from hurex_mj.bridge.settings import BridgeSettings
 from hurex_mj.core.fields import FieldError
-from hurex_mj.core.files import json_safe
-from hurex_mj.experiments.record import run_record
 from hurex_mj.sim.build import run_scenario
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.scenario import load_scenario
-
-#: Columns and metrics that measure the wall clock, not the run (a network round trip is in them).
-TIMING_COLUMNS = {"compute_time"}
-TIMING_METRICS = {"controller", "tick_mean_us", "tick_median_us", "tick_p99_us", "tick_max_us"}
 
 
 def served(scenario_name: str, controller: str, out, duration: float, **options) -> tuple[dict, object]:
@@ -56,33 +49,24 @@ def served(scenario_name: str, controller: str, out, duration: float, **options)
     return result["record"], summary
 
 
-def assert_same_run(record: dict, folder, scenario_name: str, controller: str, duration: float) -> None:
-    reference = run_scenario(load_scenario(scenario_name), controller, duration=duration)
-    log = RunLog.load_npz(folder / "log.npz")
-    for column in ("time", "reference", "knee", "knee_measured", "knee_velocity", "hip", "pressures_bar",
-                   "cable_forces", "duties", "air_used"):
-        np.testing.assert_array_equal(getattr(log, column), getattr(reference, column), err_msg=column)
-    assert json_safe(log.events) == json_safe(reference.events)  # NaN values compare equal as null
-    expected = run_record(reference, load_scenario(scenario_name), controller)
-    on_disk = json.loads((folder / "metrics.json").read_text())
-    for key, value in expected.items():
-        if key not in TIMING_METRICS:
-            assert on_disk[key] == json_safe(value), key
-            assert json_safe(record[key]) == json_safe(value), key
+def reference_run(scenario_name: str, controller: str, duration: float | None):
+    """The in-process run of ``hurex-mj run`` the served one must equal."""
+    return run_scenario(load_scenario(scenario_name), controller, duration=duration)
 
 
 @pytest.mark.parametrize("controller", ["ff_pid", "pid"])
-def test_lockstep_nominal_sine_is_the_in_process_run(tmp_path, controller) -> None:
+def test_lockstep_nominal_sine_is_the_in_process_run(tmp_path, controller, same_run) -> None:
     record, summary = served("nominal_sine", controller, tmp_path, 4.0)
     assert summary.reason == "done" and summary.ticks == record["bridge"]["ticks_planned"] == 400
     assert record["bridge"]["commands_accepted"] == 400 and record["bridge"]["dropped_total"] == 0
-    assert_same_run(record, tmp_path / "nominal_sine" / "bridge", "nominal_sine", controller, 4.0)
+    same_run(tmp_path / "nominal_sine" / "bridge", record, reference_run("nominal_sine", controller, 4.0),
+             "nominal_sine", controller)
 
 
 @pytest.mark.parametrize("scenario_name", ["sine_encoder_spike", "sine_controller_missed_tick",
                                            "sine_controller_late_tick", "sine_controller_nonfinite",
                                            "sine_load_cell_nan", "gait_valve_stuck_open_inlet"])
-def test_lockstep_fault_scenarios_give_the_in_process_events(tmp_path, scenario_name) -> None:
+def test_lockstep_fault_scenarios_give_the_in_process_events(tmp_path, scenario_name, same_run) -> None:
     """Sensor, controller and valve faults, each with its supervisor events: a missed tick
     of the scenario's controller faults sends no measurement, as the in-process controller
     is not asked."""
@@ -90,15 +74,17 @@ def test_lockstep_fault_scenarios_give_the_in_process_events(tmp_path, scenario_
     duration = scenario.faults[0].start + 1.5
     record, summary = served(scenario_name, "ff_pid", tmp_path, duration)
     assert record["event_count"] >= 1, "the fault gave no event: the comparison would show nothing"
-    assert_same_run(record, tmp_path / scenario_name / "bridge", scenario_name, "ff_pid", duration)
+    same_run(tmp_path / scenario_name / "bridge", record, reference_run(scenario_name, "ff_pid", duration),
+             scenario_name, "ff_pid")
     assert summary.ticks == record["bridge"]["measurements_sent"]
 
 
 @pytest.mark.slow
-def test_lockstep_full_nominal_sine_is_the_in_process_run(tmp_path) -> None:
+def test_lockstep_full_nominal_sine_is_the_in_process_run(tmp_path, same_run) -> None:
     """The issue's done-when at the scenario's own length (60 s)."""
     record, _ = served("nominal_sine", "ff_pid", tmp_path, None)
-    assert_same_run(record, tmp_path / "nominal_sine" / "bridge", "nominal_sine", "ff_pid", None)
+    same_run(tmp_path / "nominal_sine" / "bridge", record, reference_run("nominal_sine", "ff_pid", None),
+             "nominal_sine", "ff_pid")
 
 
 _values = st.floats(allow_nan=False, allow_infinity=False, width=64)
