@@ -158,6 +158,19 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
     return scenario
 
 
+def _scenario_name(data: Mapping[str, Any], from_file: str) -> str:
+    """The ``name`` key, else the file's name; a file name that is no scenario name says so
+    (the file has no ``name`` key to blame)."""
+    if "name" in data:
+        return schema.NAME.check("name", data["name"])
+    try:
+        return schema.NAME.check("name", from_file)
+    except FieldError as exc:
+        raise FieldError("name", from_file, exc.allowed,
+                         f"the scenario's name comes from its file name, {from_file!r}, which is not allowed "
+                         f"({exc.allowed}): rename the file or set name = \"...\" at the top of it") from None
+
+
 def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | None = None, text: str = "") -> Scenario:
     """Validate a scenario given as a mapping (parsed TOML). Errors name the key, not the file."""
     tables.reject_unknown("top level", data, TOP_LEVEL_KEYS)
@@ -171,7 +184,7 @@ def parse(data: Mapping[str, Any], *, name: str = "scenario", source: Path | Non
         valves = tables.read_keys("valves", tables.table(data, "valves"), schema.VALVE_KEYS)
         run = RunSettings(**tables.read_keys("run", tables.table(data, "run"), schema.run_keys()))
         return Scenario(
-            name=schema.NAME.check("name", data.get("name", name)),
+            name=_scenario_name(data, name),
             description=Text().check("description", data.get("description", "")),
             figure=Text().check("figure", data.get("figure", "")),
             tags=tables.tags_value(data.get("tags", [])),

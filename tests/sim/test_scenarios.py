@@ -288,3 +288,16 @@ def test_a_constant_torque_needs_no_stop(tmp_path):
     text = NEW_KEYS + "[[disturbance]]\nkind = 'constant_torque'\ntorque_nm = 2.0\n"
     (load,) = load_scenario(write(tmp_path, text, "constant.toml")).disturbances
     assert load.stop == math.inf
+
+
+def test_a_file_name_that_is_no_scenario_name_says_where_the_name_came_from(tmp_path):
+    """Issue 26 item 12: `my.case.toml` without a `name` key blamed a `name` the file does not have."""
+    path = tmp_path / "my.case.toml"
+    path.write_text('[reference]\nkind = "sine"\namplitude_deg = 10.0\nperiod_s = 20.0\n')
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    message = str(caught.value)
+    assert "file name" in message and "'my.case'" in message and 'name = "' in message
+    named = tmp_path / "other.name.toml"
+    named.write_text('name = "fine"\n' + path.read_text())
+    assert load_scenario(named).name == "fine"
