@@ -33,6 +33,8 @@ from __future__ import annotations
 import contextlib
 import math
 import numbers
+from collections.abc import Mapping
+from collections.abc import Set as AbstractSet
 from typing import Any, Iterator, Sequence
 
 import mujoco
@@ -134,10 +136,7 @@ class KneeTwin(TwinTruth):
             pressures_bar = (min(DEFAULT_PRESSURE_BAR, p.supply_pressure_bar),) * 2
         check_number("knee", knee, -p.knee_limit, p.knee_limit, "rad")
         check_number("knee_velocity", knee_velocity, -50.0, 50.0, "rad/s")
-        try:
-            pressures = tuple(pressures_bar)
-        except TypeError:  # not a sequence (a number, None): the user's input, named
-            pressures = ()
+        pressures = _pair(pressures_bar)
         if len(pressures) != 2:
             raise InputError(f"pressures_bar must be two gauge pressures in bar, got {pressures_bar!r}")
         for k, value in enumerate(pressures):
@@ -191,10 +190,7 @@ class KneeTwin(TwinTruth):
 
     def _begin_step(self, valves: Sequence[float], duration: float | None) -> int:
         """Check the duties and the twin, write the duties; returns the timesteps to take."""
-        try:
-            duties = valves if type(valves) is tuple else tuple(valves)
-        except TypeError:  # not a sequence (a number, None): the user's input, named below
-            duties = ()
+        duties = valves if type(valves) is tuple else _pair(valves)
         if len(duties) != 2:
             raise InputError(f"valves must be two duties in [-1, 1], got {valves!r}")
         for k, u in enumerate(duties):
@@ -322,3 +318,14 @@ class KneeTwin(TwinTruth):
     def _warnings(self) -> dict[str, int]:
         numbers = self.data.warning.number
         return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n}
+
+
+def _pair(values) -> tuple:
+    """`values` as a tuple of its items; () for what is no ordered sequence (a number, None, a
+    string, and a dict or set, whose iteration would give its keys): the caller names it."""
+    if isinstance(values, (Mapping, AbstractSet, str, bytes)):
+        return ()
+    try:
+        return tuple(values)
+    except TypeError:
+        return ()

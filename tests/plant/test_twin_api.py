@@ -8,6 +8,7 @@ import pytest
 
 import hurex_mj
 from hurex_mj import ChannelSpec, PhysicallyImpossibleState, SensorSpec
+from hurex_mj.core.fields import InputError
 from hurex_mj.tasks.trajectories import Sine
 
 
@@ -315,3 +316,15 @@ def test_after_an_impossible_state_the_twin_refuses_to_step_until_reset():
     twin.reset()
     twin.step((0.0, 0.0), 0.01)
     assert twin.time == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("valves", [{0: 0.5, 1: -0.5}, {0.5, -0.5}, "ab", b"ab", 0.5, None])
+def test_duties_that_are_no_ordered_pair_are_refused_not_read_as_their_keys(valves):
+    """Issue 26 item 13: a dict or a set was taken as its keys (duties (0, 1))."""
+    twin = hurex_mj.KneeTwin()
+    with pytest.raises(InputError, match="valves must be two duties"):
+        twin.step(valves)
+    with pytest.raises(InputError, match="pressures_bar must be two gauge pressures"):
+        twin.reset(pressures_bar={0: 1.0, 1: 2.0} if isinstance(valves, dict) else 0.5 if valves is None else valves)
+    twin.step(np.array([0.5, -0.5]))  # an array and a list are still pairs
+    twin.step([0.5, -0.5])
