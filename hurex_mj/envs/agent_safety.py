@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from hurex_mj.core.fields import InputError
+from hurex_mj.core.fields import Field, InputError
 from hurex_mj.sim.build import Setup, make_supervisor
 from hurex_mj.sim.runner import ClosedLoop
 from hurex_mj.sim.supervisor import CAUSES, Supervisor
@@ -34,6 +34,17 @@ from hurex_mj.sim.supervisor import CAUSES, Supervisor
 SAFETY_CAUSES: tuple[str, ...] = tuple(CAUSES)
 #: ``safety_cause`` while the supervisor has not tripped (or is disabled).
 NO_CAUSE = -1
+
+
+#: An environment's action period, declared once for the dm_env and Gymnasium envs (the
+#: twin must also hold it in whole timesteps: checked against the scenario's timestep).
+CONTROL_TIMESTEP = Field("s", 0.0, 1.0, "chosen: at most a second per action; the twin steps whole timesteps",
+                         low_open=True)
+
+
+def check_control_timestep(value: Any) -> float:
+    """`value` as the env's action period, s, or an InputError naming ``control_timestep`` and its range."""
+    return float(CONTROL_TIMESTEP.check("control_timestep", value))
 
 
 def check_safety_flag(safety: Any) -> bool:

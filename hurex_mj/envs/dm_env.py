@@ -58,7 +58,7 @@ import numpy as np
 from dm_env import specs
 
 from hurex_mj.core.fields import InputError
-from hurex_mj.envs.agent_safety import SafetyView, agent_loop, check_safety_flag
+from hurex_mj.envs.agent_safety import SafetyView, agent_loop, check_control_timestep, check_safety_flag
 from hurex_mj.sim import scenario as scenarios
 from hurex_mj.sim.build import build
 
@@ -72,6 +72,7 @@ class KneeEnv(dm_env.Environment):
     def __init__(self, scenario: scenarios.Scenario, *, control_timestep: float = 0.01,
                  duration: float | None = None, safety: bool = True) -> None:
         check_safety_flag(safety)
+        control_timestep = check_control_timestep(control_timestep)
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin

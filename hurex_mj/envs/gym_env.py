@@ -106,7 +106,7 @@ except ImportError as exc:  # an optional extra: say which
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import PA_PER_BAR
-from hurex_mj.envs.agent_safety import SAFETY_CAUSES, SafetyView, agent_loop, check_safety_flag
+from hurex_mj.envs.agent_safety import SAFETY_CAUSES, SafetyView, agent_loop, check_control_timestep, check_safety_flag
 from hurex_mj.envs.dm_env import REWARD_SCALE_RAD
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim import scenario as scenarios
@@ -133,6 +133,7 @@ class KneeGymEnv(gymnasium.Env):
                  duration: float | None = None, safety: bool = True) -> None:
         scenario = as_scenario(scenario)
         check_safety_flag(safety)
+        control_timestep = check_control_timestep(control_timestep)
         setup = build(scenario, scenario.run.controllers[0], duration=duration)
         self.scenario = scenario
         self.twin = setup.twin

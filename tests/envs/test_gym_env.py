@@ -273,3 +273,16 @@ def test_full_length_vector_env_equals_single_envs():
     for _ in range(max(env.n_steps for env in vec.envs) + 1):
         actions = rng.uniform(-1.0, 1.0, (len(names), 2))
         _assert_same(vec.step(actions), ref.step(actions))
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, "0.01", -1.0, 0.0, 2.0])
+def test_a_bad_control_timestep_is_one_input_error_naming_it(bad):
+    """Issue 26 item 14: nan, inf, a string or -1 gave a raw ValueError, OverflowError,
+    TypeError or "does not divide control_timestep of -1 s"."""
+    from hurex_mj.core.fields import FieldError
+    from hurex_mj.envs.dm_env import load
+
+    for make in (lambda: KneeGymEnv("nominal_sine", control_timestep=bad), lambda: load("nominal_sine", control_timestep=bad)):
+        with pytest.raises(FieldError) as caught:
+            make()
+        assert caught.value.field == "control_timestep" and "(0, 1] s" in str(caught.value)
