@@ -7,6 +7,7 @@ from pathlib import Path
 
 from hurex_mj.analysis.plots import plot_open_loop
 from hurex_mj.cli.common import EXIT_OK, Command
+from hurex_mj.core.files import writable_folder
 from hurex_mj.plant.twin import KneeTwin
 
 #: Open-loop demo: (duration s, flexor duty, extensor duty), applied in order.
@@ -19,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
+    writable_folder(args.out, "--out")  # before the run
     twin = KneeTwin()
     twin.reset(knee=0.0, pressures_bar=(2.0, 2.0))
     rows = [(twin.time, twin.knee, *twin.pressures_bar, 0.0, 0.0)]

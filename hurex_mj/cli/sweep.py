@@ -21,7 +21,7 @@ from hurex_mj.analysis.report import command_line
 from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
 from hurex_mj.core.fields import Choice, Field
-from hurex_mj.core.files import write_text
+from hurex_mj.core.files import writable_file, write_text
 from hurex_mj.experiments.sweep.backends import SWEEP_BACKENDS, MissingExtra, make_backend
 from hurex_mj.experiments.sweep.run import run_sweep
 from hurex_mj.experiments.sweep.spec import load_sweep, sweep_schema_markdown
@@ -113,6 +113,7 @@ def handle_schema(args: argparse.Namespace) -> int:
     if args.update is None:
         print(sweep_schema_markdown())
         return 0
+    writable_file(args.update, "--update")  # a folder, or a missing folder, is the user's to fix
     text = args.update.read_text(encoding="utf-8") if args.update.is_file() else ""
     write_text(args.update, with_sweep_schema(text))
     print(f"updated {args.update}")

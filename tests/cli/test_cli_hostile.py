@@ -309,3 +309,17 @@ def test_a_video_slower_than_a_frame_a_second_is_rejected(tmp_path, capsys, fps)
     err = capsys.readouterr().err
     assert "Traceback" not in err and "--fps" in err and "[1, 120] frames/s" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["sweep-schema", "--update", "{folder}"], ["demo", "--out", "{file}"]])
+def test_an_output_of_the_wrong_kind_is_one_line_and_exit_2(tmp_path, capsys, argv):
+    """Issue 26 item 10: `sweep-schema --update DIR` and `demo --out EXISTING_FILE` were
+    IsADirectoryError and FileExistsError tracebacks, "internal error"."""
+    folder, file = tmp_path / "folder", tmp_path / "file"
+    folder.mkdir()
+    file.write_text("kept")
+    argv = [a.format(folder=folder, file=file) for a in argv]
+    assert cli.main(argv) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "internal error" not in err and argv[-1] in err
+    assert file.read_text() == "kept" and not any(folder.iterdir())
