@@ -182,6 +182,8 @@ def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | No
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
         return [int(seed) + i for i in range(n)]
+    if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
+        raise InputError(f"seed = {seed!r} must be an int, None or a list of one per sub-env ({n})")
     seeds = list(seed)
     if len(seeds) != n:
         raise InputError(f"seed: {len(seeds)} seeds given for {n} sub-envs (give one per sub-env, an int or None)")

@@ -126,7 +126,7 @@ def resolve(spec: str | Path) -> Path:
             if shipped.is_file():
                 return shipped
     names = ", ".join(p.stem for p in shipped_scenarios())
-    what = f"scenario file {spec}" if looks_like_path else f"scenario {spec!r}"
+    what = f"scenario file {spec}" if looks_like_path else f"scenario {str(spec)!r}"  # a Path's repr is no name
     raise MissingInput(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")
 
 
@@ -138,7 +138,7 @@ def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenari
     """
     path = resolve(spec)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # an editor's byte-order mark is no TOML error
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"not UTF-8 text (byte {exc.start}): a scenario is a TOML text file", source=path) from None
     except OSError as exc:

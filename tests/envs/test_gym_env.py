@@ -286,3 +286,15 @@ def test_a_bad_control_timestep_is_one_input_error_naming_it(bad):
         with pytest.raises(FieldError) as caught:
             make()
         assert caught.value.field == "control_timestep" and "(0, 1] s" in str(caught.value)
+
+
+@pytest.mark.parametrize("seed", ["s", b"ab", 1.5])
+def test_a_vector_seed_that_is_no_int_or_list_is_named(seed):
+    """Issue 26 item 15: reset(seed="s") said "1 seeds given"."""
+    from hurex_mj.core.fields import InputError
+    from hurex_mj.envs.vector_env import KneeVectorEnv
+
+    envs = KneeVectorEnv("nominal_sine", num_envs=2, duration=0.1)
+    with pytest.raises(InputError, match=r"seed = .* must be an int, None or a list of one per sub-env \(2\)"):
+        envs.reset(seed=seed)
+    envs.close()

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hurex_mj.core.fields import MissingInput
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.experiments.sets import paper_set
 from hurex_mj.physics.params import TwinParams
@@ -301,3 +302,20 @@ def test_a_file_name_that_is_no_scenario_name_says_where_the_name_came_from(tmp_
     named = tmp_path / "other.name.toml"
     named.write_text('name = "fine"\n' + path.read_text())
     assert load_scenario(named).name == "fine"
+
+
+def test_a_byte_order_mark_before_the_toml_is_read_as_the_same_scenario(tmp_path):
+    """Issue 26 item 15: a UTF-8 BOM (some editors write one) was "Invalid statement (line 1, column 1)"."""
+    text = '[reference]\nkind = "sine"\namplitude_deg = 10.0\nperiod_s = 20.0\n'
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    plain.write_text(text, encoding="utf-8")
+    marked.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    a, b = load_scenario(plain), load_scenario(marked)
+    assert (a.reference_kind, a.reference_options) == (b.reference_kind, b.reference_options)
+
+
+def test_a_missing_scenario_given_as_a_path_object_is_named_as_written():
+    """Issue 26 item 15: a missing sweep base printed `PosixPath('nope')`."""
+    with pytest.raises(MissingInput) as caught:
+        resolve(Path("nope"))
+    assert "scenario 'nope' not found" in str(caught.value) and "PosixPath" not in str(caught.value)

@@ -235,7 +235,7 @@ def _base(data: Mapping[str, Any], source: Path | None) -> tuple[Path, dict[str,
     except MissingInput as exc:
         raise SweepError(f"base: {exc}", key="base") from None
     try:
-        return path, tomllib.loads(path.read_text(encoding="utf-8"))
+        return path, tomllib.loads(path.read_text(encoding="utf-8-sig"))  # as a scenario file is read
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise SweepError(f"base = {given!r}: {path} cannot be read as TOML: {exc}", key="base") from None
 
