@@ -22,7 +22,7 @@ from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
 from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_file, write_text
-from hurex_mj.experiments.sweep.backends import SWEEP_BACKENDS, MissingExtra, make_backend
+from hurex_mj.experiments.sweep.backends import SWEEP_BACKENDS, ClusterUnreachable, MissingExtra, make_backend
 from hurex_mj.experiments.sweep.run import run_sweep
 from hurex_mj.experiments.sweep.spec import load_sweep, sweep_schema_markdown
 from hurex_mj.experiments.worker_pool import WORKERS, WorkerDied
@@ -84,7 +84,7 @@ def handle(args: argparse.Namespace) -> int:
         result = run_sweep(spec, out, backend=backend, duration=args.duration, limit=args.limit,
                            retry_failed=args.retry_failed, progress=_progress(f"sweep {spec.name}"),
                            command=command_line(args.argv), say=lambda line: print(line, file=sys.stderr, flush=True))
-    except (MissingExtra, MissingPyarrow, WorkerDied) as exc:
+    except (MissingExtra, MissingPyarrow, WorkerDied, ClusterUnreachable) as exc:
         raise CommandFailed(one_line(exc)) from None
     if result.stale_files:
         print(f"{PROG}: note: {result.stale_files} run files in {out / 'cases'} are not runs of this spec (an earlier "

@@ -126,3 +126,38 @@ def test_a_registered_backend_is_offered_and_is_the_one_that_runs(tmp_path: Path
     with pytest.raises(FieldError, match="backend = 'slurm' is not allowed; allowed values: local, processes, ray, "
                                          "toy"):
         backends.make_backend("slurm", 1)
+
+
+def test_an_address_without_the_ray_backend_is_refused_before_any_case_runs(tmp_path: Path) -> None:
+    """Issue 26 item 10: `--address` without `--backend ray` was silently ignored."""
+    from hurex_mj import cli
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    status = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--address", "auto"])
+    assert status == cli.EXIT_BAD_INPUT and not (tmp_path / "out").exists()
+
+
+def test_an_unreachable_ray_cluster_is_one_line_and_exit_1(tmp_path: Path, monkeypatch, capsys) -> None:
+    """Issue 26 item 10: `--backend ray --address ray://127.0.0.1:1` ended in a ConnectionError
+    traceback after Ray's time-out (Ray's init is replaced here by one that fails at once)."""
+    from hurex_mj import cli
+    from hurex_mj.experiments.sweep import backends
+
+    class NoCluster:
+        @staticmethod
+        def is_initialized() -> bool:
+            return False
+
+        @staticmethod
+        def init(**kwargs):
+            raise ConnectionError(f"Failed to connect to the cluster at {kwargs['address']}")
+
+    monkeypatch.setattr(backends, "import_ray", lambda: NoCluster)
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    status = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--backend", "ray",
+                       "--address", "ray://127.0.0.1:1"])
+    err = capsys.readouterr().err
+    assert status == cli.EXIT_FAILED and "no Ray cluster at --address ray://127.0.0.1:1" in err
+    assert "Traceback" not in err and "internal error" not in err

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import hurex_mj
-from hurex_mj.core.fields import Choice
+from hurex_mj.core.fields import Choice, InputError
 from hurex_mj.experiments.sweep.lockstep import GROUP_SIZE, run_lockstep_group
 from hurex_mj.experiments.sweep.task import GroupRunner, Task, run_group
 from hurex_mj.experiments.worker_pool import IN_FLIGHT_PER_WORKER, WorkerDied, as_finished, check_workers
@@ -37,6 +37,10 @@ from hurex_mj.experiments.worker_pool import IN_FLIGHT_PER_WORKER, WorkerDied, a
 
 class MissingExtra(RuntimeError):
     """An optional dependency of the chosen output or backend is not installed."""
+
+
+class ClusterUnreachable(RuntimeError):
+    """The Ray cluster named by ``--address`` cannot be reached (a failed run, not a bug)."""
 
 
 class Backend(Protocol):
@@ -88,7 +92,11 @@ class RayBackend:
         if started:
             with _outside_a_checkout():
                 if self.address:
-                    ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
+                    try:
+                        ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
+                    except (ConnectionError, TimeoutError, ValueError) as exc:  # no cluster there: not a bug
+                        raise ClusterUnreachable(f"no Ray cluster at --address {self.address}: "
+                                                 f"{' '.join(str(exc).split())[:300]}") from None
                 else:
                     ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False,
                              logging_level=logging.WARNING)
@@ -174,8 +182,11 @@ def make_backend(name: str, workers: int, address: str | None = None) -> Backend
     """The backend `name` of :data:`SWEEP_BACKENDS` with `workers` processes; `address` is Ray's.
     A FieldError naming the registered backends for any other name."""
     Choice(tuple(SWEEP_BACKENDS)).check("backend", name)
+    if address is not None and name != "ray":
+        raise InputError(f"--address {address} is a Ray cluster's address: it needs --backend ray "
+                         f"(the {name} backend would ignore it)")
     return SWEEP_BACKENDS[name](check_workers(workers), address)
 
 
-__all__ = ["Backend", "BackendFactory", "LocalBackend", "RayBackend", "SWEEP_BACKENDS", "make_backend",
+__all__ = ["Backend", "BackendFactory", "LocalBackend", "RayBackend", "SWEEP_BACKENDS", "make_backend", "ClusterUnreachable",
            "MissingExtra", "import_ray"]
