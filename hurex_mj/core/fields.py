@@ -59,12 +59,25 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 40 else f"{text[:12]}...({len(text)} characters)"
 
 
+def _bound(value: float, inward: float) -> str:
+    """`value` in 6 significant digits, rounded toward the inside of the range (`inward` +1 for
+    a low end, -1 for a high end) where the nearest would fall outside: a printed bound is accepted."""
+    text = f"{value:.6g}"
+    if not math.isfinite(value) or value == 0.0 or (float(text) - value) * inward >= 0.0:
+        return text
+    step = 10.0 ** (math.floor(math.log10(abs(value))) - 5)
+    text = f"{(math.ceil(value / step) if inward > 0 else math.floor(value / step)) * step:.6g}"
+    return text if (float(text) - value) * inward >= 0.0 else repr(value)
+
+
 def range_text(low: float, high: float, unit: str = "", *, low_open: bool = False,
                high_open: bool = False) -> str:
-    """'[low, high] unit' with open ends as parentheses (infinite ends are always open)."""
+    """'[low, high] unit' with open ends as parentheses (infinite ends are always open); each
+    end printed so that the printed number itself is inside (a bound in deg from one in rad
+    is not rounded outward)."""
     left = "(" if low_open or low == -math.inf else "["
     right = ")" if high_open or high == math.inf else "]"
-    return f"{left}{low:g}, {high:g}{right}" + (f" {unit}" if unit else "")
+    return f"{left}{_bound(low, 1.0)}, {_bound(high, -1.0)}{right}" + (f" {unit}" if unit else "")
 
 
 @dataclass(frozen=True)

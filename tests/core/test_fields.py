@@ -73,3 +73,31 @@ def test_pair_and_vector_reject_anything_but_a_list_of_the_right_length(value):
         Pair(Field("-", 0.0, 2.0)).check("area_scale", value)
     with pytest.raises(FieldError, match="must be"):
         Vector(("a", "b"), Field("-", 0.0, 2.0)).check("v", value)
+
+
+def test_every_printed_bound_of_a_scenario_key_is_itself_accepted():
+    """Issue 26 item 11: a bound in deg from one in rad was printed rounded outward
+    (`rate_deg_s = 57.2958 deg/s is outside the allowed range [-57.2958, 57.2958] deg/s`)."""
+    import re
+
+    from hurex_mj.core.fields import Field
+    from hurex_mj.plant import faults
+    from hurex_mj.sim import schema
+    from hurex_mj.tasks.references import REFERENCES
+
+    tables = [schema.param_keys(), schema.run_keys()]
+    tables += [schema.reference_keys(kind) for kind in REFERENCES]
+    tables += [schema.fault_keys(kind) for kind in faults.FAULT_CLASSES]
+    tables += [schema.disturbance_keys(kind) for kind in schema.DISTURBANCE_CLASSES]
+    checked = 0
+    for keys in tables:
+        for key in keys.values():
+            spec = key.spec
+            if not isinstance(spec, Field) or spec.integer:
+                continue
+            low, high = re.match(r"^[\[(](\S+), (\S+?)[\])]", spec.range_text()).groups()
+            for text, is_open in ((low, spec.low_open), (high, spec.high_open)):
+                if "inf" not in text and not is_open:
+                    spec.check(key.toml, float(text))  # raises if the printed bound is outside
+                    checked += 1
+    assert checked > 50

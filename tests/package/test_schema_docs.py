@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
 import pytest
 
 from hurex_mj.cli.info import SCHEMA_BEGIN, SCHEMA_END, with_parameters, with_schema
-from hurex_mj.core.fields import declared
+from hurex_mj.core.fields import declared, range_text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.physics.params import TwinParams, parameter_table
 from hurex_mj.plant.patient import PatientKnee
@@ -27,7 +28,7 @@ def test_schema_tables_name_every_declared_key_with_its_range() -> None:
     # the patient's rest angle is declared once, in rad, and shown in degrees from that declaration
     rest = declared(PatientKnee)["rest_angle"]
     row = next(line for line in text.splitlines() if line.startswith("| `rest_angle_deg`"))
-    assert f"[{rest.low * 180 / 3.141592653589793:g}, {rest.high * 180 / 3.141592653589793:g}]" in row
+    assert range_text(math.degrees(rest.low), math.degrees(rest.high)) in row
 
 
 def test_params_table_is_generated_from_the_declarations() -> None:
