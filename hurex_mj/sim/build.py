@@ -69,7 +69,8 @@ def make_supervisor(scenario: Scenario, sample_time: float) -> Supervisor | None
     return Supervisor(scenario.safety, nominal, sample_time, (nominal.valve_area_max,) * 2,
                       knee_noise=scenario.sensors.knee.noise_std,
                       pressure_noise=scenario.sensors.pressures_bar.noise_std,
-                      hip_noise=scenario.sensors.hip.noise_std, hip_delay=scenario.sensors.hip.delay)
+                      hip_noise=scenario.sensors.hip.noise_std, hip_delay=scenario.sensors.hip.delay,
+                      force_noise=scenario.sensors.cable_forces.noise_std)
 
 
 def run_scenario(scenario: Scenario, controller_name: str, *, duration: float | None = None,

@@ -1,7 +1,8 @@
 """The load cells against eq 10: each cable's reading vs the force its PMA gives at the measured pressure and knee.
 
-A reading off by more than ``force_tolerance`` for ``persistence`` ticks in a row trips
-``force_mismatch`` (a load cell or a cable fault: the pneumatics cannot give that force).
+A reading off by more than ``force_tolerance`` (at least 6 sigma of the load cells' stated
+noise) for ``persistence`` ticks in a row trips ``force_mismatch`` (a load cell or a cable
+fault: the pneumatics cannot give that force).
 """
 
 from __future__ import annotations
@@ -18,8 +19,10 @@ Trip = Callable[[float, str, tuple], None]
 class LoadCellCheck:
     """The eq 10 check of one run (mutable: the strikes in a row per load cell; :meth:`reset` with the run)."""
 
-    def __init__(self, settings: Any, nominal: TwinParams) -> None:
-        self.tolerance = settings.force_tolerance
+    def __init__(self, settings: Any, nominal: TwinParams, force_noise: float = 0.0) -> None:
+        # the chosen tolerance covers the realistic load cells' noise; a noisier load cell
+        # (1 sigma `force_noise`, N) widens it to 6 sigma, as its pressure sensors widen the pressure check
+        self.tolerance = max(settings.force_tolerance, 6.0 * force_noise)
         self.persistence = settings.persistence
         self._eq14 = (nominal.initial_contraction, nominal.pulley_radius)
         self.reset()

@@ -14,7 +14,7 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 | frozen encoder | `encoder_frozen` | the encoder repeats one value while the velocity channel integrates to more than `frozen_tolerance` (leaky sum, 0.5 s) |
 | encoder vs velocity | `encoder_velocity_mismatch` | encoder motion minus the velocity channel's, leaky sum, beyond `frozen_tolerance` (a drift) |
 | hip encoder vs the hip drive's command | `hip_command_mismatch`, `hip_jump`, `hip_frozen` | the hip reading off the reference's hip angle by more than `hip_tolerance`, its motion over a tick beyond the command's by more than `hip_jump_tolerance`, or repeating one value while the command moves more than `hip_frozen_tolerance` (:mod:`hurex_mj.sim.hip_checks`) |
-| load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance`, `persistence` ticks in a row |
+| load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance` (at least 6 sigma of the load cells' stated noise), `persistence` ticks in a row |
 | pressure model (eqs 7-9, 14) | `pressure_rise` (filling with no inlet asked), `pressure_stuck` (not venting), `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus `pressure_model_error` of the predicted changes |
 | runaway confirmed | `pressure_runaway` | after a `pressure_rise` or `pressure_ceiling` trip, while held: that PMA's pressure keeps rising beyond the model's prediction for the duties sent (summed since the trip, the same tolerance) |
 | watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
@@ -182,7 +182,7 @@ class Supervisor:
     def __init__(self, settings: SafetySettings, nominal: TwinParams, sample_time: float,
                  valve_areas: tuple[float, float], leak_areas: tuple[float, float] = (0.0, 0.0),
                  knee_noise: float = 0.0, pressure_noise: float = 0.0, hip_noise: float = 0.0,
-                 hip_delay: float = 0.0) -> None:
+                 hip_delay: float = 0.0, force_noise: float = 0.0) -> None:
         self.settings = s = settings
         self.sample_time = float(sample_time)
         #: the pneumatic model of the pressure checks: the nominal device, the controllers' model
@@ -191,7 +191,7 @@ class Supervisor:
         self._radius = nominal.pulley_radius
         # the per-tick check groups, each with its own state (the sensors' noise widens their tolerances)
         self._encoder = EncoderChecks(s, sample_time, knee_noise)
-        self._load_cells = LoadCellCheck(s, nominal)
+        self._load_cells = LoadCellCheck(s, nominal, force_noise)
         self._pressure = PressureChecks(s, pressure_noise)
         self._speed = SpeedLimit(s, sample_time)
         self._hip = HipChecks(s, sample_time, hip_noise, hip_delay)

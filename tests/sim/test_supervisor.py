@@ -402,3 +402,19 @@ def test_walking_speed_with_big_valves_raises_no_event():
               supervisor=setup.supervisor)
     torque = np.abs(log.cable_forces[:, 0] - log.cable_forces[:, 1]) * NOMINAL.pulley_radius
     assert log.events == () and torque.max() > 25.0  # above the old 25 N m limit
+
+
+def test_noisy_load_cells_in_range_do_not_trip_a_healthy_plant():
+    """Issue 26 item 3: `[sensors] cable_force_noise_n = 40` (allowed up to 100) tripped
+    force_mismatch at 0.07 s on a fault-free sine; the check now widens with the stated noise,
+    as the pressure checks do, and still catches a load cell off by far more."""
+    from hurex_mj.sim.build import run_scenario
+    from hurex_mj.sim.scenario import parse
+
+    base = {"reference": {"kind": "sine", "amplitude_deg": 10.0, "period_s": 2.0, "cycles": 2.0},
+            "sensors": {"cable_force_noise_n": 40.0}}
+    log = run_scenario(parse(base, name="noisy_load_cells"), "ff_pid")
+    assert [e["cause"] for e in log.events] == []
+    offset = {**base, "faults": [{"kind": "load_cell_offset", "pma": "flexor", "offset_n": 600.0, "start_s": 1.0}]}
+    log = run_scenario(parse(offset, name="noisy_load_cell_offset"), "ff_pid")
+    assert [e["cause"] for e in log.events][:1] == ["force_mismatch"]
