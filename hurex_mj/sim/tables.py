@@ -232,7 +232,23 @@ def fault_tables(entries: Any) -> tuple[Any, ...]:
         entries = [entries]
     if not isinstance(entries, list):
         raise ScenarioError(f"faults must be an array of tables ([[faults]]), got {entries!r}", key="faults")
-    return tuple(_fault(f"faults[{k}]", entry) for k, entry in enumerate(entries))
+    faults = tuple(_fault(f"faults[{k}]", entry) for k, entry in enumerate(entries))
+    _reject_contradictions(faults)
+    return faults
+
+
+def _reject_contradictions(faults: tuple[Any, ...]) -> None:
+    """Two faults that set one valve's stuck state two ways at once (stuck open and stuck
+    closed over overlapping windows): only one could act, and the record would describe the other."""
+    for i, a in enumerate(faults):
+        for j in range(i + 1, len(faults)):
+            b = faults[j]
+            same_valve = (hasattr(a, "stuck_word") and hasattr(b, "stuck_word") and a.kind != b.kind
+                          and (a.pma, a.valve) == (b.pma, b.valve))
+            if same_valve and a.start < b.end and b.start < a.end:
+                raise ScenarioError(f"faults[{i}] ({a.kind}) and faults[{j}] ({b.kind}) act on the {a.pma} {a.valve} "
+                                    f"at once (from {max(a.start, b.start):g} s): a valve cannot be stuck open and "
+                                    "closed; give them windows that do not overlap", key=f"faults[{j}]")
 
 
 def _fault(where: str, entry: Any) -> Any:

@@ -319,3 +319,21 @@ def test_a_missing_scenario_given_as_a_path_object_is_named_as_written():
     with pytest.raises(MissingInput) as caught:
         resolve(Path("nope"))
     assert "scenario 'nope' not found" in str(caught.value) and "PosixPath" not in str(caught.value)
+
+
+def test_a_valve_stuck_open_and_closed_at_once_is_refused_naming_both():
+    """Issue 26 item 4: both were accepted; the later acted and metrics.json described the other."""
+    from hurex_mj.sim.scenario import parse
+
+    def faults(second_start: float) -> dict:
+        return {"reference": {"kind": "sine", "amplitude_deg": 10.0, "period_s": 2.0},
+                "faults": [{"kind": "valve_stuck_open", "pma": "flexor", "valve": "inlet", "start_s": 0.5,
+                            "end_s": 0.7},
+                           {"kind": "valve_stuck_closed", "pma": "flexor", "valve": "inlet",
+                            "start_s": second_start}]}
+
+    with pytest.raises(ScenarioError) as caught:
+        parse(faults(0.6))
+    assert "faults[0] (valve_stuck_open) and faults[1] (valve_stuck_closed)" in str(caught.value)
+    assert caught.value.key == "faults[1]"
+    assert len(parse(faults(0.7)).faults) == 2  # one after the other is two faults, not a contradiction
