@@ -6,31 +6,56 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-DEPS_STAMP := $(VENV)/.deps-stamp
+# Each use installs only what it needs: `make paper` the package alone, `make test` the
+# test tools and every optional extra (Ray, Gymnasium, pyarrow ...), so that CI tests them.
+BASE_STAMP := $(VENV)/.deps-base
+VIDEO_STAMP := $(VENV)/.deps-video
+TEST_STAMP := $(VENV)/.deps-test
 OUT ?= out/paper
 export MUJOCO_GL ?= egl
+PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: paper paper-video test test-fast bench video-demo docs install clean
+.PHONY: paper paper-video test test-fast bench video-demo docs install install-base install-video clean
 
-$(DEPS_STAMP): pyproject.toml
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
-	$(BIN)/python -m pip install --quiet ".[test,video]"
-	touch $(DEPS_STAMP)
+	$(PIP) --upgrade pip setuptools wheel
+
+$(BASE_STAMP): pyproject.toml | $(BIN)/python
+	$(PIP) .
+	touch $@
+
+$(VIDEO_STAMP): pyproject.toml | $(BIN)/python
+	$(PIP) ".[video]"
+	touch $@ $(BASE_STAMP)
+
+$(TEST_STAMP): pyproject.toml | $(BIN)/python
+	$(PIP) ".[test,video]"
+	touch $@ $(VIDEO_STAMP) $(BASE_STAMP)
 
 # The package itself is reinstalled (non-editable, no dependency changes) on every use,
 # so the tests always run against the installed layout, as a user gets it.
 # build/ is removed first: setuptools reuses it, and a module deleted from the source would
 # otherwise stay in the wheel.
-install: $(DEPS_STAMP)
+define reinstall_package
 	rm -rf build
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --force-reinstall .
+	$(PIP) --no-deps --no-build-isolation --force-reinstall .
+endef
 
-paper: install
+install: $(TEST_STAMP)
+	$(reinstall_package)
+
+install-base: $(BASE_STAMP)
+	$(reinstall_package)
+
+install-video: $(VIDEO_STAMP)
+	$(reinstall_package)
+
+paper: install-base
 	$(BIN)/hurex-mj paper --out $(OUT)
 
 # The paper set again, with a video per scenario and controller (about 5 minutes).
-paper-video: install
+paper-video: install-video
 	$(BIN)/hurex-mj paper --set paper --video --out $(OUT)-video
 
 test: install
@@ -51,7 +76,7 @@ bench: install
 	$(BIN)/hurex-mj bench
 	$(BIN)/hurex-mj video --benchmark
 
-video-demo: install
+video-demo: install-video
 	$(BIN)/hurex-mj video nominal_sine --controller ff_pid --duration 20 --out out/video/nominal_sine_ff_pid.mp4
 
 clean:
