@@ -94,6 +94,23 @@ def test_every_package_folder_is_installed() -> None:
     assert found <= listed, f"not listed in pyproject.toml packages: {sorted(found - listed)}"
 
 
+def test_every_data_folder_is_a_listed_package() -> None:
+    """Each folder that ships data is a package of its own in pyproject.toml, with patterns
+    of its own files only: a pattern reaching into a subfolder makes setuptools print its
+    "Package would be ignored" warning on every install."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    import tomllib
+
+    setuptools = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(setuptools["packages"])
+    for package, patterns in setuptools["package-data"].items():
+        assert package in listed, f"package-data names {package}, which packages does not list"
+        reaching = [pattern for pattern in patterns if "/" in pattern]
+        assert not reaching, f"{package}: {reaching} reach into a subfolder; list that folder as a package"
+
+
 def test_import_is_side_effect_free() -> None:
     """Importing hurex_mj and hurex_mj.physics.pma loads neither MuJoCo nor dm_control."""
     code = ("import sys, hurex_mj, hurex_mj.physics.pma; "
