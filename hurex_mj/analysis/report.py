@@ -266,7 +266,10 @@ def _claims_sections(out_dir: Path, roles: dict[str, str | None], records: Seque
 def _paper_sections(out_dir: Path, roles: dict[str, str | None], controllers: Sequence[str],
                     records: Sequence[dict[str, Any]]) -> list[str]:
     names = list(roles)
-    targets = evaluate_targets(records, roles)
+    evaluated = evaluate_targets(records, roles)
+    # The count is of the physics only: the same code gives the same count on any machine.
+    targets = [t for t in evaluated if not t.benchmark]
+    timing = [t for t in evaluated if t.benchmark]
     passed = sum(1 for t in targets if t.passed)
     decided = sum(1 for t in targets if t.passed is not None)
     by = index_runs(records)
@@ -283,6 +286,10 @@ def _paper_sections(out_dir: Path, roles: dict[str, str | None], controllers: Se
         figure,
         f"## Targets (paper set: {passed}/{decided} met)",
         "The issue's targets concern the paper set only.", targets_table(targets),
+        "### Compute time (a benchmark figure, not counted above)",
+        "The controller's compute time per tick depends on the machine and its load, not on the twin: the same "
+        "code gives different figures on a busy machine. `hurex-mj bench` is where speed is measured.",
+        targets_table(timing),
     ]
 
 

@@ -240,3 +240,21 @@ def test_second_half_rmse_leaves_out_the_start_up_transient():
     record = metrics.compute_metrics(make_log(knee, reference))
     assert record["rmse_deg"] == pytest.approx(math.sqrt(4.0 * 500 / n))
     assert record["rmse_second_half_deg"] == 0.0
+
+
+def test_the_reports_target_count_depends_on_the_physics_only(tmp_path):
+    """The same physics on a quiet and on a busy machine gives the same count of targets met;
+    the compute time is shown apart, with its verdict."""
+    from hurex_mj.analysis.report import _paper_sections
+    from hurex_mj.analysis.targets import paper_roles
+
+    def sections(tick: float) -> list[str]:
+        return _paper_sections(tmp_path, paper_roles(), ("pid", "ff_pid"), records(tick=tick))
+
+    quiet, busy = sections(20.0), sections(150.0)
+    heading = [s for s in quiet if s.startswith("## Targets")]
+    assert heading and heading == [s for s in busy if s.startswith("## Targets")]
+    count = heading[0].split(": ")[1].split()[0]
+    physics = [t for t in evaluate_targets(records()) if not t.benchmark]
+    assert count == f"{len(physics)}/{len(physics)}"
+    assert "FAIL" not in quiet[-3] and "FAIL" in busy[-1] and "controller tick" in busy[-1]
