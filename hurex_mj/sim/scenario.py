@@ -24,6 +24,7 @@ import numpy as np
 from hurex_mj.controllers import make_controller as make_named_controller
 from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text
 from hurex_mj.core.resources import scenario_dir
+from hurex_mj.core.suggest import did_you_mean
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import DEFAULT_MEAN_FORCE_N, cable_torque_limits, holding_pressures_bar
@@ -125,9 +126,11 @@ def resolve(spec: str | Path) -> Path:
             shipped = folder / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
             if shipped.is_file():
                 return shipped
-    names = ", ".join(p.stem for p in shipped_scenarios())
+    names = [p.stem for p in shipped_scenarios()]
     what = f"scenario file {spec}" if looks_like_path else f"scenario {str(spec)!r}"  # a Path's repr is no name
-    raise MissingInput(f"{what} not found: give a path to a .toml file or one of the shipped names: {names}")
+    hint = "" if looks_like_path else did_you_mean(path.stem, names, n=3)
+    raise MissingInput(f"{what} not found{hint}: give a path to a .toml file or a shipped name "
+                       f"(`hurex-mj scenarios` lists the {len(names)})")
 
 
 def load_scenario(spec: str | Path, *, check_components: bool = True) -> Scenario:

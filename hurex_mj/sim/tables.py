@@ -7,12 +7,12 @@ naming the key as written.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from hurex_mj.controllers import CONTROLLERS, controller_options
 from hurex_mj.core.fields import Choice, FieldError, InputError, Names, declared
+from hurex_mj.core.suggest import did_you_mean
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.faults import FAULT_CLASSES
 from hurex_mj.plant.patient import PatientKnee
@@ -53,8 +53,7 @@ def reject_unknown(where: str, table: Mapping[str, Any], allowed: Sequence[str],
     the closest match among `suggest` (default: `allowed`)."""
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        close = difflib.get_close_matches(unknown[0], suggest if suggest is not None else allowed, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        hint = did_you_mean(unknown[0], suggest if suggest is not None else allowed)
         raise ScenarioError(f"{where}: unknown key {unknown[0]!r}{hint}; allowed keys: {listing or ', '.join(allowed)}",
                             key=f"{where}.{unknown[0]}")
 

@@ -284,9 +284,11 @@ def test_bad_scenario_file_through_the_real_command(tmp_path):
     assert str(path) in result.stderr and "run.duration_s" in result.stderr and "[0.01, 3600] s" in result.stderr
 
 
-def test_unknown_scenario_name_exits_2_listing_the_shipped_ones(capsys):
+def test_unknown_scenario_name_exits_2_naming_the_closest_shipped_one(capsys):
+    assert cli.main(["run", "nominal_sin"]) == cli.EXIT_BAD_INPUT
+    assert "did you mean 'nominal_sine'?" in capsys.readouterr().err
     assert cli.main(["run", "no_such_scenario"]) == cli.EXIT_BAD_INPUT
-    assert "nominal_sine" in capsys.readouterr().err
+    assert "`hurex-mj scenarios` lists the" in capsys.readouterr().err
 
 
 def test_physically_impossible_state_exits_3_naming_scenario_controller_time(tmp_path, monkeypatch, capsys):

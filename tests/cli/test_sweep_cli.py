@@ -90,8 +90,8 @@ def test_the_shipped_specs_are_package_data() -> None:
     import tomllib
 
     data = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))
-    globs = data["tool"]["setuptools"]["package-data"]["hurex_mj.scenarios"]
-    assert "sweeps/*.toml" in globs and "sweeps/*.md" in globs
+    globs = data["tool"]["setuptools"]["package-data"]["hurex_mj.scenarios.sweeps"]
+    assert "*.toml" in globs and "*.md" in globs
 
 
 def test_a_registered_backend_is_offered_and_is_the_one_that_runs(tmp_path: Path, monkeypatch, capsys) -> None:

@@ -60,8 +60,9 @@ def test_scenarios_by_path_and_by_name_are_the_same():
     assert by_name.reference_options == by_path.reference_options
 
 
-def test_unknown_name_lists_the_shipped_ones():
-    with pytest.raises(FileNotFoundError, match="nominal_sine"):
+def test_unknown_name_points_to_the_shipped_ones():
+    """Not the whole list (issue 24): the command that lists them and how many there are."""
+    with pytest.raises(FileNotFoundError, match=rf"`hurex-mj scenarios` lists the {len(shipped_scenarios())}\)"):
         resolve("no_such_scenario")
     with pytest.raises(FileNotFoundError, match="missing.toml"):
         resolve("somewhere/missing.toml")
@@ -337,3 +338,20 @@ def test_a_valve_stuck_open_and_closed_at_once_is_refused_naming_both():
     assert "faults[0] (valve_stuck_open) and faults[1] (valve_stuck_closed)" in str(caught.value)
     assert caught.value.key == "faults[1]"
     assert len(parse(faults(0.7)).faults) == 2  # one after the other is two faults, not a contradiction
+
+
+@pytest.mark.parametrize("typed, meant", [("nominal_sin", "nominal_sine"), ("gait_walkng", "gait_walking"),
+                                          ("sine_encoder_dropuot", "sine_encoder_dropout")])
+def test_a_mistyped_scenario_name_gets_the_closest_names_not_the_whole_list(typed, meant):
+    """Issue 24: all shipped names were printed; now the closest few, and where the list is."""
+    with pytest.raises(MissingInput) as caught:
+        resolve(typed)
+    message = str(caught.value)
+    assert "did you mean" in message and repr(meant) in message.split("did you mean")[1].split("?)")[0]
+    assert "hurex-mj scenarios" in message and message.count("'") <= 8
+
+
+def test_a_name_like_none_of_the_shipped_gets_no_guess():
+    with pytest.raises(MissingInput) as caught:
+        resolve("zzzzqqq")
+    assert "did you mean" not in str(caught.value) and "hurex-mj scenarios" in str(caught.value)
