@@ -178,3 +178,20 @@ def test_the_0_1_re_exports_are_gone_and_the_names_have_one_home() -> None:
     import hurex_mj.sim.scenario as scenario
 
     assert not hasattr(scenario, "run_scenario") and not hasattr(scenario, "build")
+
+
+def test_license_and_citation_agree_with_pyproject() -> None:
+    """LICENSE is the licence pyproject.toml declares, and CITATION.cff names the same version
+    and licence (a release that bumps one and not the other fails here)."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    import re
+    import tomllib
+
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "Apache-2.0"
+    assert "Apache License" in (root / "LICENSE").read_text() and "Version 2.0" in (root / "LICENSE").read_text()
+    citation = (root / "CITATION.cff").read_text()
+    fields = dict(re.findall(r"^(version|license|cff-version): \"?([^\"\n]+)\"?$", citation, flags=re.M))
+    assert fields == {"cff-version": "1.2.0", "version": project["version"], "license": project["license"]}
