@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -34,8 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help=f"repeats over seeds, {SEEDS.range_text()} (default 5)")
     dev.add_argument("--duration", type=field_type(DURATION, "seconds"), default=device.BACKDRIVE_S,
                      help=f"back-driving length, {DURATION.range_text()} (default {device.BACKDRIVE_S:g})")
-    for p in (pma, dev):
-        p.add_argument("--out", type=output_path, default=None, help="folder for the report, TOML and plots")
+    for p, what, writes in ((pma, "pma", "the report, the TOML fragment and the surface and hysteresis plots"),
+                            (dev, "device", "the report and the TOML fragment")):
+        p.add_argument("--out", type=output_path, default=Path("out/identify") / what,
+                       help=f"folder for {writes} (default: out/identify/{what})")
         p.add_argument("--seed", type=field_type(SEED, "an integer"), default=0, help="noise seed (default 0)")
 
 
@@ -57,7 +60,7 @@ def _pma(args: argparse.Namespace) -> tuple[str, str]:
                 "# for the feed-forward's model: paste into a scenario to run FF+PID on what was identified.\n"
                 "[controller.ff_pid]\neq10_coefficients = ["
                 + ", ".join(f"{fitted[name]:.9g}" for name in EQ10_NAMES) + "]\n")
-    if args.out is not None:
+    if args.out is not None:  # None: called from Python without a folder, print only
         report.plot_surface(args.out / "surface.png", data, surface)
         report.plot_loops(args.out / "hysteresis.png", data)
     return text, fragment

@@ -187,6 +187,7 @@ def test_license_and_citation_agree_with_pyproject() -> None:
     if not (root / "pyproject.toml").is_file():
         pytest.skip("not run from a source checkout")
     import re
+
     import tomllib
 
     project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
