@@ -5,7 +5,7 @@ Columns, in order: `case`, `controller`, one column per swept axis named by its 
 `physically_impossible`, every metric of a run record (:func:`hurex_mj.analysis.metrics.compute_metrics`,
 plus `valve_area_max_m2`; empty for a failed run), `wall_s` and `hash` (the run's
 identity). Both files are written atomically. pyarrow is the optional extra ``sweep``
-(``pip install hurex-mj[sweep]``).
+(:func:`hurex_mj.core.extras.install_hint`).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from hurex_mj.core.extras import install_hint
 from hurex_mj.core.files import atomic_write
 
 LEAD = ("case", "controller")
@@ -32,7 +33,7 @@ def require_pyarrow() -> Any:
         import pyarrow
         import pyarrow.parquet  # noqa: F401 - the writer used below
     except ImportError:
-        raise MissingPyarrow("the sweep's Parquet table needs pyarrow: pip install hurex-mj[sweep]") from None
+        raise MissingPyarrow(f"the sweep's Parquet table needs pyarrow: {install_hint('sweep')}") from None
     return pyarrow
 
 

@@ -20,6 +20,7 @@ from tqdm import tqdm
 from hurex_mj.analysis.report import command_line
 from hurex_mj.analysis.sweep_table import MissingPyarrow
 from hurex_mj.cli.common import PROG, Command, CommandFailed, field_type, one_line, output_path
+from hurex_mj.core.extras import install_hint
 from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_file, write_text
 from hurex_mj.experiments.sweep.backends import SWEEP_BACKENDS, ClusterUnreachable, MissingExtra, make_backend
@@ -40,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", type=field_type(Choice(tuple(SWEEP_BACKENDS)), "a backend name"), default="local",
                         help=f"one of {', '.join(SWEEP_BACKENDS)}; local: a process pool on this machine, each "
                              "worker stepping groups of runs in lockstep (default); processes: the same pool, one "
-                             "run at a time; ray: Ray tasks (pip install hurex-mj[ray])")
+                             f"run at a time; ray: Ray tasks ({install_hint('ray')})")
     parser.add_argument("--address", default=None,
                         help="ray: the cluster's address (e.g. auto, ray://host:10001); default: a local Ray started "
                              "for the sweep with --workers CPUs")

@@ -97,12 +97,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hurex_mj.core.extras import install_hint
+
 try:
     import gymnasium
     from gymnasium import spaces
 except ImportError as exc:  # an optional extra: say which
-    raise ImportError("hurex_mj.envs.gym_env needs Gymnasium, the optional extra [gym]: "
-                      "pip install 'hurex-mj[gym]'") from exc
+    raise ImportError(f"hurex_mj.envs.gym_env needs Gymnasium, the optional extra [gym]: {install_hint('gym')}") \
+        from exc
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.units import PA_PER_BAR

@@ -45,13 +45,15 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hurex_mj.core.extras import install_hint
+
 try:
     from gymnasium import spaces
     from gymnasium.vector import AutoresetMode, VectorEnv
     from gymnasium.vector.utils import batch_space
 except ImportError as exc:  # an optional extra: say which
-    raise ImportError("hurex_mj.envs.vector_env needs Gymnasium, the optional extra [gym]: "
-                      "pip install 'hurex-mj[gym]'") from exc
+    raise ImportError(f"hurex_mj.envs.vector_env needs Gymnasium, the optional extra [gym]: {install_hint('gym')}") \
+        from exc
 
 from hurex_mj.core.fields import InputError
 from hurex_mj.envs.gym_env import OBSERVATION_NAMES, KneeGymEnv, as_array, stack_bounds

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hurex_mj.core.extras import install_hint
 from hurex_mj.core.units import PA_PER_BAR
 from hurex_mj.physics import mckibben
 from hurex_mj.physics import pneumatic_kernel as eq10
@@ -94,8 +95,8 @@ def calibrate(max_force_n: float = 2000.0, start: McKibbenParams | None = None) 
     """Least-squares fit of a, b, k, e1-e3 (pressure residual in bar); needs scipy."""
     try:
         from scipy.optimize import least_squares
-    except ImportError as exc:  # scipy is in the test extra
-        raise ImportError("calibrating the muscle needs scipy: pip install 'hurex-mj[test]'") from exc
+    except ImportError as exc:  # scipy comes with dm-control, and is in the sweep extra
+        raise ImportError(f"calibrating the muscle needs scipy: {install_hint('sweep')}") from exc
     start = start or McKibbenParams()
     c, p, f = eq10_grid(max_force_n)
     sheet_weight = np.sqrt(np.count_nonzero(c == 0.0))

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hurex_mj.core.extras import install_hint
+
 #: Orders tried, as in the paper's Table 1.
 ORDERS = (1, 2, 3, 4, 5)
 
@@ -64,7 +66,7 @@ def fit(x: np.ndarray, y: np.ndarray, z: np.ndarray, m: int, n: int, confidence:
     try:
         from scipy.stats import t as student
     except ImportError as exc:
-        raise ImportError("the surface fits need scipy for their confidence bounds: pip install 'hurex-mj[test]'") \
+        raise ImportError(f"the surface fits need scipy for their confidence bounds: {install_hint('sweep')}") \
             from exc
     a = design(x, y, m, n)
     z = np.asarray(z, float)

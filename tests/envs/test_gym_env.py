@@ -260,7 +260,7 @@ def test_importing_the_package_does_not_import_gymnasium():
 @pytest.mark.parametrize("module", ["hurex_mj.envs.gym_env", "hurex_mj.envs.vector_env"])
 def test_without_gymnasium_the_error_names_the_extra(module):
     out = _python(f"import sys; sys.modules['gymnasium'] = None; import {module}")
-    assert out.returncode != 0 and "pip install 'hurex-mj[gym]'" in out.stderr, out.stderr
+    assert out.returncode != 0 and 'pip install ".[gym]"' in out.stderr, out.stderr
 
 
 @pytest.mark.slow

@@ -108,7 +108,7 @@ def test_a_small_random_design_and_its_worst_case_file_runs(tmp_path: Path, caps
 
 
 def test_the_same_sweep_on_a_local_ray(tmp_path: Path) -> None:
-    pytest.importorskip("ray", reason="the ray extra is not installed (pip install hurex-mj[ray])")
+    pytest.importorskip("ray", reason='the ray extra is not installed (pip install ".[ray]")')
     spec = _spec(tmp_path, GRID)
     local = run_sweep(spec, tmp_path / "local", backend=LocalBackend(workers=1))
     result = run_sweep(spec, tmp_path / "ray", backend=RayBackend(workers=2))

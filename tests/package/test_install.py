@@ -196,3 +196,23 @@ def test_license_and_citation_agree_with_pyproject() -> None:
     citation = (root / "CITATION.cff").read_text()
     fields = dict(re.findall(r"^(version|license|cff-version): \"?([^\"\n]+)\"?$", citation, flags=re.M))
     assert fields == {"cff-version": "1.2.0", "version": project["version"], "license": project["license"]}
+
+
+def test_every_install_hint_names_an_extra_of_pyproject_and_none_the_index() -> None:
+    """hurex-mj is installed from a checkout: no message may say `pip install hurex-mj[...]`,
+    which fails (the package is not on the package index); the hints name pyproject's extras."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():
+        pytest.skip("not run from a source checkout")
+    import tomllib
+
+    from hurex_mj.core.extras import EXTRAS, install_hint
+
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert set(EXTRAS) == set(extras)
+    assert install_hint("gym").startswith('pip install ".[gym]"')
+    with pytest.raises(ValueError, match="no extra 'gpu'"):
+        install_hint("gpu")
+    texts = [root / "README.md", *(root / "hurex_mj").rglob("*.py"), *(root / "docs").rglob("*.md")]
+    offending = [str(p.relative_to(root)) for p in texts if "hurex-mj[" in p.read_text(encoding="utf-8")]
+    assert not offending, f"`pip install hurex-mj[...]` fails (not on the index): {offending}"

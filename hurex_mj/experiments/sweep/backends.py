@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import hurex_mj
+from hurex_mj.core.extras import install_hint
 from hurex_mj.core.fields import Choice, InputError
 from hurex_mj.experiments.sweep.lockstep import GROUP_SIZE, run_lockstep_group
 from hurex_mj.experiments.sweep.task import GroupRunner, Task, run_group
@@ -150,7 +151,7 @@ def import_ray() -> Any:
     try:
         import ray
     except ImportError:
-        raise MissingExtra("the ray backend needs Ray: pip install hurex-mj[ray]") from None
+        raise MissingExtra(f"the ray backend needs Ray: {install_hint('ray')}") from None
     return ray
 
 

@@ -24,6 +24,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 import hurex_mj
+from hurex_mj.core.extras import install_hint
 from hurex_mj.core.fields import Pair
 from hurex_mj.experiments.sweep.spec import Axis, SweepError, SweepSpec
 from hurex_mj.sim import schema
@@ -79,7 +80,7 @@ def _inverse_cdf(axis: Axis, u: np.ndarray) -> list[Any]:
         try:
             from scipy import stats
         except ImportError:  # pragma: no cover - scipy comes with dm-control
-            raise SweepError("a normal axis needs scipy: pip install hurex-mj[sweep]") from None
+            raise SweepError(f"a normal axis needs scipy: {install_hint('sweep')}") from None
         low = -math.inf if axis.low is None else (axis.low - axis.mean) / axis.std
         high = math.inf if axis.high is None else (axis.high - axis.mean) / axis.std
         values = stats.truncnorm.ppf(u, low, high, loc=axis.mean, scale=axis.std)
@@ -97,7 +98,7 @@ def design_points(spec: SweepSpec) -> list[dict[str, Any]]:
         try:
             from scipy.stats import qmc
         except ImportError:  # pragma: no cover - scipy comes with dm-control
-            raise SweepError("a latin_hypercube design needs scipy: pip install hurex-mj[sweep]") from None
+            raise SweepError(f"a latin_hypercube design needs scipy: {install_hint('sweep')}") from None
         quantiles = qmc.LatinHypercube(d=len(spec.axes), seed=rng).random(spec.cases)
     else:
         quantiles = rng.random((spec.cases, len(spec.axes)))
