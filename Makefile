@@ -15,7 +15,7 @@ OUT ?= out/paper
 export MUJOCO_GL ?= egl
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: paper paper-video test test-fast bench video-demo docs install install-base install-video clean
+.PHONY: paper paper-video results test test-fast bench video-demo docs install install-base install-video clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,10 @@ install-video: $(VIDEO_STAMP)
 
 paper: install-base
 	$(BIN)/hurex-mj paper --out $(OUT)
+
+# The README's results tables, from a fresh paper run (a slow test fails when they are stale).
+results: paper
+	$(BIN)/hurex-mj results --from $(OUT) --update README.md
 
 # The paper set again, with a video per scenario and controller (about 5 minutes).
 paper-video: install-video

@@ -13,6 +13,7 @@
 | `sweep SPEC`, `sweep-schema` | :mod:`hurex_mj.cli.sweep` |
 | `serve SCENARIO`, `drive SCENARIO` | :mod:`hurex_mj.cli.serve`, :mod:`hurex_mj.cli.drive` |
 | `wire` | :mod:`hurex_mj.cli.wire` |
+| `results` | :mod:`hurex_mj.cli.results` |
 
 Exit status: 0 success; 2 bad input (scenario file, option value: any
 :class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
@@ -32,7 +33,7 @@ import traceback
 import warnings
 from typing import Sequence
 
-from hurex_mj.cli import bench, demo, drive, identify, info, paper, run, serve, soak, video, wire
+from hurex_mj.cli import bench, demo, drive, identify, info, paper, results, run, serve, soak, video, wire
 from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
     EXIT_BAD_INPUT,
@@ -65,6 +66,7 @@ COMMANDS: dict[str, Command] = {
     "serve": serve.COMMAND,
     "drive": drive.COMMAND,
     "wire": wire.COMMAND,
+    "results": results.COMMAND,
 }
 
 
