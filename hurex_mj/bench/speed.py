@@ -174,12 +174,21 @@ def controller_ticks_us(ticks: int = 5000) -> dict[str, float]:
     return result
 
 
-def run_all(seconds: float = 10.0, repeats: int = 3, batch_runs: int = 64, loop_seconds: float = 60.0) -> dict:
-    """Every case, in one run: the figures of :func:`format_table`."""
-    return {"stepping": measure(seconds, repeats), "closed_loop": closed_loop(loop_seconds),
-            "lockstep": lockstep(batch_runs, seconds), "controller_tick_us": controller_ticks_us(),
-            "compile_s": compile_times(), "settings": {"seconds": seconds, "repeats": repeats,
-                                                       "batch_runs": batch_runs, "loop_seconds": loop_seconds}}
+def run_all(seconds: float = 10.0, repeats: int = 3, batch_runs: int = 64, loop_seconds: float = 60.0,
+            progress: Callable[[float], None] | None = None) -> dict:
+    """Every case, in one run: the figures of :func:`format_table`; `progress` (if given) is
+    told the fraction of the cases done after each."""
+    cases = (("stepping", lambda: measure(seconds, repeats)), ("closed_loop", lambda: closed_loop(loop_seconds)),
+             ("lockstep", lambda: lockstep(batch_runs, seconds)), ("controller_tick_us", controller_ticks_us),
+             ("compile_s", compile_times))
+    figures: dict = {}
+    for done, (name, case) in enumerate(cases, start=1):
+        figures[name] = case()
+        if progress is not None:
+            progress(done / len(cases))
+    figures["settings"] = {"seconds": seconds, "repeats": repeats, "batch_runs": batch_runs,
+                           "loop_seconds": loop_seconds}
+    return figures
 
 
 def format_table(figures: dict) -> str:

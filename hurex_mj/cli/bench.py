@@ -8,6 +8,7 @@ from pathlib import Path
 from hurex_mj.bench.speed import format_table, run_all
 from hurex_mj.bridge import benchmark
 from hurex_mj.cli.common import EXIT_OK, Command, CommandFailed, field_type, output_path
+from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.fields import Field
 from hurex_mj.core.files import writable_file, writable_folder, write_json
 from hurex_mj.core.units import LONGEST_RUN_S
@@ -35,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     writable_file(args.json, "--json")  # before the minutes of measuring
-    figures = run_all(args.seconds, args.repeats, args.batch, args.loop_seconds)
+    figures = run_all(args.seconds, args.repeats, args.batch, args.loop_seconds, progress=progress_bar("bench"))
     print(format_table(figures))
     write_json(args.json, {**figures, "lockstep": {str(k): v for k, v in figures["lockstep"].items()}})
     print(f"\nfigures written to {args.json}")

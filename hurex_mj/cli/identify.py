@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
+from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.fields import Choice, Field
 from hurex_mj.core.files import writable_folder, write_text
 from hurex_mj.identification import device, pma_bench, polyfit, report
@@ -67,7 +68,12 @@ def _pma(args: argparse.Namespace) -> tuple[str, str]:
 
 
 def _device(args: argparse.Namespace) -> tuple[str, str]:
-    runs = [device.identify_device(seed=args.seed + k, duration=args.duration) for k in range(args.seeds)]
+    progress = progress_bar("identify device")
+    runs = []
+    for k in range(args.seeds):
+        runs.append(device.identify_device(seed=args.seed + k, duration=args.duration))
+        if progress is not None:
+            progress((k + 1) / args.seeds)
     mean = [device.Estimate(e.name, e.unit, float(np.mean([r[i].value for r in runs])), e.low, e.high, e.truth)
             for i, e in enumerate(runs[0])]
     nominal = device.nominal_fragment(mean)

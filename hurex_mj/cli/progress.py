@@ -17,7 +17,7 @@ def progress_bar(label: str, stream=None) -> ProgressCallback | None:
     stream = sys.stderr if stream is None else stream
     if not stream.isatty():
         return None
-    bar = tqdm(total=1000, desc=label, file=stream, leave=False, bar_format="{desc} {percentage:5.1f} % |{bar}| {elapsed}")
+    bar = tqdm(total=1000, desc=label, file=stream, leave=False, bar_format="{desc} {percentage:5.1f} % |{bar}| {elapsed} elapsed, {remaining} left")
 
     def show(fraction: float) -> None:
         bar.n = min(1000, max(0, int(round(1000 * fraction))))
