@@ -33,6 +33,7 @@ import traceback
 import warnings
 from typing import Sequence
 
+from hurex_mj import __version__
 from hurex_mj.cli import bench, demo, drive, identify, info, paper, results, run, serve, soak, video, wire
 from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
@@ -72,6 +73,7 @@ COMMANDS: dict[str, Command] = {
 
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog=PROG, description="MuJoCo digital twin of the HuREx knee exoskeleton.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for name, command in COMMANDS.items():
         command.add_arguments(sub.add_parser(name, help=command.help, description=command.help))
