@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from hurex_mj.bridge.client import BridgeError
 from hurex_mj.bridge.drive import drive
 from hurex_mj.bridge.settings import ClientSettings
 from hurex_mj.cli.common import EXIT_OK, Command, CommandFailed, field_type
 from hurex_mj.controllers import CONTROLLERS
-from hurex_mj.core.fields import Choice, declared
+from hurex_mj.core.fields import Choice, declared, declared_docs
 from hurex_mj.sim.scenario import load_scenario
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    specs = declared(ClientSettings)
+    specs, docs = declared(ClientSettings), declared_docs(ClientSettings)
     parser.add_argument("scenario", help="the scenario the server serves (its controller is built from it)")
     parser.add_argument("--controller", required=True, type=field_type(Choice(tuple(CONTROLLERS)), "a controller name"),
                         help=f"controller name, one of {', '.join(CONTROLLERS)}")
@@ -23,11 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         spec = specs[name]
         parser.add_argument(f"--{name}", type=field_type(spec, f"a value for --{name}"),
                             default=getattr(ClientSettings, name),
-                            help=f"{_doc(name)} ({spec.describe()}; default {getattr(ClientSettings, name)})")
-
-
-def _doc(name: str) -> str:
-    return next(f.metadata["doc"] for f in dataclasses.fields(ClientSettings) if f.name == name)
+                            help=f"{docs[name]} ({spec.describe()}; default {getattr(ClientSettings, name)})")
 
 
 def handle(args: argparse.Namespace) -> int:

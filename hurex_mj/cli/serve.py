@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import ipaddress
 import sys
 import warnings
@@ -15,7 +14,7 @@ from hurex_mj.bridge.serve import ClientLost, serve
 from hurex_mj.bridge.settings import BridgeSettings
 from hurex_mj.cli.common import EXIT_OK, PROG, Command, CommandFailed, field_type, output_path
 from hurex_mj.controllers import CONTROLLERS
-from hurex_mj.core.fields import Choice, Text, declared
+from hurex_mj.core.fields import Choice, Text, declared, declared_docs
 from hurex_mj.core.files import writable_folder
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.schema import DURATION
@@ -46,12 +45,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controller", type=field_type(Choice(tuple(CONTROLLERS)), "a controller name"),
                         help="the scenario's controller whose period and initial co-contraction the plant takes "
                              "(default: the first the scenario lists); the controller itself is the client")
-    specs = declared(BridgeSettings)
+    specs, docs = declared(BridgeSettings), declared_docs(BridgeSettings)
     for flag, name in FLAGS.items():
         spec = specs[name]
         kind = address_type(spec) if name == "host" else field_type(spec, f"a value for {flag}")
         parser.add_argument(flag, dest=name, type=kind, default=None,
-                            help=f"{_doc(name)} "
+                            help=f"{docs[name]} "
                                  f"({spec.describe()}; default {getattr(BridgeSettings(), name)})")
     parser.add_argument("--allow-remote", action="store_true",
                         help="allow --host to be an address other than loopback (anything that reaches it can "
@@ -60,10 +59,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=field_type(DURATION, "a number of seconds"),
                         help=f"override the run length, s, {DURATION.range_text()}")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-
-
-def _doc(name: str) -> str:
-    return next(f.metadata["doc"] for f in dataclasses.fields(BridgeSettings) if f.name == name)
 
 
 def handle(args: argparse.Namespace) -> int:

@@ -287,6 +287,11 @@ def declared(cls_or_obj: Any) -> dict[str, Spec]:
     return {f.name: f.metadata["spec"] for f in dataclasses.fields(cls_or_obj) if "spec" in f.metadata}
 
 
+def declared_docs(cls_or_obj: Any) -> dict[str, str]:
+    """Name -> the one-line doc of every declared field of a dataclass (in declaration order)."""
+    return {f.name: f.metadata.get("doc", "") for f in dataclasses.fields(cls_or_obj) if "spec" in f.metadata}
+
+
 def check_declared(obj: Any, prefix: str = "") -> None:
     """Check every declared field of the frozen dataclass `obj` in place (numbers become
     plain floats or ints, so numpy scalars never reach the hot paths)."""

@@ -19,7 +19,19 @@ from typing import Any, Callable
 
 from hurex_mj.controllers import CONTROLLERS, controller_fields
 from hurex_mj.core import units
-from hurex_mj.core.fields import Choice, Field, Names, Pair, Spec, Text, declared, defaults, format_default, spec_table
+from hurex_mj.core.fields import (
+    Choice,
+    Field,
+    Names,
+    Pair,
+    Spec,
+    Text,
+    declared,
+    declared_docs,
+    defaults,
+    format_default,
+    spec_table,
+)
 from hurex_mj.physics.muscle_laws import MUSCLE_LAWS
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.physics.statics import MEAN_FORCE
@@ -109,7 +121,7 @@ def key_for(name: str, spec: Spec, default: Any = None, doc: str = "", required:
 def keys_of(cls: Any, *, exclude: tuple[str, ...] = (), prefix: str = "",
             required: tuple[str, ...] = ()) -> dict[str, Key]:
     """TOML key -> Key for every declared field of the dataclass `cls`."""
-    docs = {f: cls.__dataclass_fields__[f].metadata.get("doc", "") for f in declared(cls)}
+    docs = declared_docs(cls)
     values = defaults(cls)
     result = {}
     for name, spec in declared(cls).items():
@@ -224,7 +236,7 @@ def run_keys() -> dict[str, Key]:
 
 def param_keys() -> dict[str, Key]:
     """[nominal] / [plant]: every TwinParams field under the suffix rule."""
-    docs = {f: TwinParams.__dataclass_fields__[f].metadata.get("doc", "") for f in declared(TwinParams)}
+    docs = declared_docs(TwinParams)
     return {k.toml: k for k in (key_for(n, s, getattr(TwinParams(), n), docs[n]) for n, s in declared(TwinParams).items())}
 
 
@@ -253,9 +265,8 @@ RENAMED_KEYS: dict[str, dict[str, str]] = {
 
 def reference_keys(kind: str) -> dict[str, Key]:
     values = reference_defaults(kind)
-    cls = REFERENCES[kind]
-    return {name: Key(name, name, spec, values[name], cls.__dataclass_fields__[name].metadata.get("doc", ""))
-            for name, spec in reference_options(kind).items()}
+    docs = declared_docs(REFERENCES[kind])
+    return {name: Key(name, name, spec, values[name], docs.get(name, "")) for name, spec in reference_options(kind).items()}
 
 
 # ---- documentation ----
