@@ -15,7 +15,7 @@ OUT ?= out/paper
 export MUJOCO_GL ?= egl
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: paper paper-video results test test-fast bench video-demo docs install install-base install-video clean
+.PHONY: paper paper-video results docs-site test test-fast bench video-demo docs install install-base install-video clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,7 +30,7 @@ $(VIDEO_STAMP): pyproject.toml | $(BIN)/python
 	touch $@ $(BASE_STAMP)
 
 $(TEST_STAMP): pyproject.toml | $(BIN)/python
-	$(PIP) ".[test,video]"
+	$(PIP) ".[test,video,docs]"
 	touch $@ $(VIDEO_STAMP) $(BASE_STAMP)
 
 # The package itself is reinstalled (non-editable, no dependency changes) on every use,
@@ -58,6 +58,10 @@ paper: install-base
 results: paper
 	$(BIN)/hurex-mj results --from $(OUT) --update README.md
 
+# The documentation site in site/, warnings as errors (the API reference from the installed package).
+docs-site: install
+	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/mkdocs build --strict --site-dir site
+
 # The paper set again, with a video per scenario and controller (about 5 minutes).
 paper-video: install-video
 	$(BIN)/hurex-mj paper --set paper --video --out $(OUT)-video
@@ -84,4 +88,4 @@ video-demo: install-video
 	$(BIN)/hurex-mj video nominal_sine --controller ff_pid --duration 20 --out out/video/nominal_sine_ff_pid.mp4
 
 clean:
-	rm -rf $(VENV) build *.egg-info out
+	rm -rf $(VENV) build *.egg-info out site

@@ -12,7 +12,8 @@ EXTRAS = {
     "sweep": "pyarrow and scipy, for sweeps' Parquet tables and designs",
     "ray": "Ray, for sweeps on a cluster",
     "video": "imageio-ffmpeg and pillow, for videos",
-    "test": "the test tools and every optional dependency",
+    "docs": "mkdocs-material and mkdocstrings, for the documentation site",
+    "test": "the test tools, with Ray, Gymnasium, pyarrow and scipy for the tests of the extras",
 }
 
 
