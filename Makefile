@@ -54,9 +54,10 @@ install-video: $(VIDEO_STAMP)
 paper: install-base
 	$(BIN)/hurex-mj paper --out $(OUT)
 
-# The README's results tables, from a fresh paper run (a slow test fails when they are stale).
+# The README's results tables, from fresh paper and fault-set runs (slow tests fail when they are stale).
 results: paper
-	$(BIN)/hurex-mj results --from $(OUT) --update README.md
+	$(BIN)/hurex-mj paper --set faults --no-figures --out out/faults
+	$(BIN)/hurex-mj results --from $(OUT) --faults out/faults --update README.md
 
 # The documentation site in site/, warnings as errors (the API reference from the installed package).
 docs-site: install

@@ -1,4 +1,4 @@
-"""``hurex-mj results --from OUT [--update README.md]``: the README's results, generated from a paper run's files."""
+"""``hurex-mj results [--from OUT] [--faults OUT] [--update README.md]``: the README's results, generated from paper and fault-set runs."""
 
 from __future__ import annotations
 
@@ -7,7 +7,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hurex_mj.analysis.readme_results import RESULTS_BEGIN, RESULTS_END, results_markdown
+from hurex_mj.analysis.fault_table import check_written
+from hurex_mj.analysis.readme_results import (
+    FAULTS_BEGIN,
+    FAULTS_END,
+    RESULTS_BEGIN,
+    RESULTS_END,
+    fault_results_markdown,
+    results_markdown,
+)
 from hurex_mj.cli.common import EXIT_OK, Command
 from hurex_mj.cli.info import _update, with_generated
 from hurex_mj.core.fields import InputError, MissingInput
@@ -31,25 +39,41 @@ def read_paper_run(folder: Path) -> tuple[list[dict[str, Any]], list[dict[str, A
     return records, study
 
 
-def with_results(text: str, records: list[dict[str, Any]], study: list[dict[str, Any]]) -> str:
-    """`text` (README.md) with the generated results between its markers."""
-    return with_generated(text, RESULTS_BEGIN, RESULTS_END, results_markdown(records, study))
+def fault_results(folder: Path) -> str:
+    """The README's fault-set block from the ``hurex-mj paper --set faults`` output `folder`."""
+    records, _ = read_paper_run(folder)
+    if not any("fault" in r for r in records):
+        raise InputError(f"--faults: {folder / 'metrics.json'} holds no fault-set run (`hurex-mj paper --set faults`)")
+    return fault_results_markdown(records, lambda record: check_written(folder, record))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--from", dest="source", type=Path, default=Path("out/paper"), metavar="OUT",
-                        help="the --out folder of a finished `hurex-mj paper` run (default: out/paper)")
+    parser.add_argument("--from", dest="source", type=Path, default=None, metavar="OUT",
+                        help="the --out folder of a finished `hurex-mj paper` run (default: out/paper, unless only "
+                             "--faults is given)")
+    parser.add_argument("--faults", type=Path, default=None, metavar="OUT",
+                        help="the --out folder of a finished `hurex-mj paper --set faults` run")
     parser.add_argument("--update", type=Path, metavar="FILE",
                         help="rewrite the generated results of this file (between its markers) instead of printing")
 
 
 def handle(args: argparse.Namespace) -> int:
-    records, study = read_paper_run(args.source)
+    source = args.source if args.source is not None or args.faults is not None else Path("out/paper")
+    blocks = []  # (begin, end, content), every input read before anything is written
+    if source is not None:
+        records, study = read_paper_run(source)
+        blocks.append((RESULTS_BEGIN, RESULTS_END, results_markdown(records, study)))
+    if args.faults is not None:
+        blocks.append((FAULTS_BEGIN, FAULTS_END, fault_results(args.faults)))
     if args.update is not None:
-        return _update(args.update, lambda text: with_results(text, records, study))
-    print(results_markdown(records, study))
+        def rewrite(text: str) -> str:
+            for begin, end, content in blocks:
+                text = with_generated(text, begin, end, content)
+            return text
+        return _update(args.update, rewrite)
+    print("\n\n".join(content for _, _, content in blocks))
     return EXIT_OK
 
 
-COMMAND = Command("print the README's results tables from a paper run (or rewrite them in README.md)",
+COMMAND = Command("print the README's results from paper and fault-set runs (or rewrite them in README.md)",
                   add_arguments, handle)

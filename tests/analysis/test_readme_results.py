@@ -82,3 +82,28 @@ def test_a_fresh_paper_run_reproduces_the_readmes_results(tmp_path) -> None:
     fresh = results_markdown(records, study)
     assert fresh == block, "README.md's results are stale: run `make results` (or `hurex-mj results --from OUT " \
                            "--update README.md` on a fresh `hurex-mj paper --out OUT`)"
+
+
+def test_the_fault_table_counts_each_target_and_names_the_kinds_that_miss(tmp_path, capsys) -> None:
+    from hurex_mj.analysis.readme_results import fault_results_markdown
+
+    def run(kind: str, detection_ms: float, peak: float = 3.0) -> dict:
+        return {"scenario": f"sine_{kind}", "controller": "pid", "fault": {
+            "fault": kind, "detected": True, "events_before_fault": 0, "detection_ms": detection_ms,
+            "safe_state_ticks_after_detection": 0.0, "peak_pressure_bar": peak, "pressure_ceiling_bar": 6.0,
+            "within_limits": True, "fault_reached": True}}
+
+    records = [run("encoder_dropout", 10.0), run("encoder_freeze", 240.0), run("encoder_freeze", 260.0),
+               run("valve_stuck_open", 30.0, peak=6.2)]
+    text = fault_results_markdown(records, lambda record: "missing: log.npz" if "dropout" in record["scenario"]
+                                  else "")
+    assert "| sensor faults detected within 50 ms | 1/3 | `encoder_freeze` (2 run(s), 240-260 ms) |" in text
+    assert "| peak PMA pressure at most the ceiling | 3/4 | `valve_stuck_open` (1 run(s), 30 ms) |" in text
+    assert "| 3/4 | `sine_encoder_dropout` / pid |" in text and "6.200 bar" in text
+    assert "- `encoder_freeze`:" in text and "- `encoder_dropout`:" not in text
+
+
+def test_faults_from_a_run_without_faults_is_refused(tmp_path, capsys) -> None:
+    (tmp_path / "metrics.json").write_text(json.dumps([record("nominal_sine", "pid", 0.2)]))
+    assert cli.main(["results", "--faults", str(tmp_path)]) == cli.EXIT_BAD_INPUT
+    assert "holds no fault-set run" in capsys.readouterr().err
