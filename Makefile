@@ -54,10 +54,11 @@ install-video: $(VIDEO_STAMP)
 paper: install-base
 	$(BIN)/hurex-mj paper --out $(OUT)
 
-# The README's results tables, from fresh paper and fault-set runs (slow tests fail when they are stale).
+# The results tables of docs/results.md and docs/faults.md, from fresh paper and fault-set runs (slow tests fail when they are stale).
 results: paper
 	$(BIN)/hurex-mj paper --set faults --no-figures --out out/faults
-	$(BIN)/hurex-mj results --from $(OUT) --faults out/faults --update README.md
+	$(BIN)/hurex-mj results --from $(OUT) --update docs/results.md
+	$(BIN)/hurex-mj results --faults out/faults --update docs/faults.md
 
 # The documentation site in site/, warnings as errors (the API reference from the installed package).
 docs-site: install
@@ -77,7 +78,7 @@ test-fast: install
 docs: install
 	$(BIN)/hurex-mj schema --update scenarios/README.md
 	$(BIN)/hurex-mj sweep-schema --update scenarios/sweeps/README.md
-	$(BIN)/hurex-mj params --update README.md
+	$(BIN)/hurex-mj params --update docs/parameters.md
 	$(BIN)/hurex-mj wire --update docs/bridge.md
 	$(MAKE) install
 

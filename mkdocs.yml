@@ -39,8 +39,18 @@ plugins:
 nav:
   - Home: index.md
   - Architecture: architecture.md
+  - Controllers, scenarios, command line: using.md
+  - Results: results.md
+  - Faults and the supervisor: faults.md
+  - Sweeps: sweeps.md
+  - Learning agents: learning.md
   - Bridge: bridge.md
-  - Faults: faults.md
+  - The pneumatic muscle: muscle.md
+  - Videos: videos.md
+  - Parameters: parameters.md
+  - Inside the twin: internals.md
+  - Developing hurex-mj: development.md
+  - Known limitations: limitations.md
   - API reference: reference/
 exclude_docs: |
   reference/gen_pages.py

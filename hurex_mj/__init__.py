@@ -5,7 +5,7 @@ The package is split into layers, each importing only those below it::
     core -> physics -> plant -> tasks -> controllers -> sim -> analysis / video
         -> experiments / identification / envs / bench -> cli
 
-(README "Where things are"). The public names below load on first use, so importing the
+(docs/development.md, "Where things are"). The public names below load on first use, so importing the
 package defines names and nothing else: ``from hurex_mj import pma`` and
 ``hurex_mj.physics`` import without MuJoCo.
 """

@@ -1,4 +1,4 @@
-"""``hurex-mj results [--from OUT] [--faults OUT] [--update README.md]``: the README's results, generated from paper and fault-set runs."""
+"""``hurex-mj results [--from OUT] [--faults OUT] [--update FILE]``: the documentation's results tables, generated from paper and fault-set runs."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from hurex_mj.analysis.fault_table import check_written
-from hurex_mj.analysis.readme_results import (
+from hurex_mj.analysis.results_pages import (
     FAULTS_BEGIN,
     FAULTS_END,
     RESULTS_BEGIN,
@@ -40,7 +40,7 @@ def read_paper_run(folder: Path) -> tuple[list[dict[str, Any]], list[dict[str, A
 
 
 def fault_results(folder: Path) -> str:
-    """The README's fault-set block from the ``hurex-mj paper --set faults`` output `folder`."""
+    """The fault-set block of docs/faults.md from the ``hurex-mj paper --set faults`` output `folder`."""
     records, _ = read_paper_run(folder)
     if not any("fault" in r for r in records):
         raise InputError(f"--faults: {folder / 'metrics.json'} holds no fault-set run (`hurex-mj paper --set faults`)")
@@ -75,5 +75,6 @@ def handle(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMAND = Command("print the README's results from paper and fault-set runs (or rewrite them in README.md)",
+COMMAND = Command("print the results tables of docs/results.md and docs/faults.md from paper and fault-set runs "
+                  "(or rewrite them in those files)",
                   add_arguments, handle)

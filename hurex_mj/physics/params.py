@@ -3,7 +3,7 @@
 ``TwinParams()`` is the nominal device of the paper; ``TwinParams(shank_mass=6.0)`` or
 ``TwinParams().replace(shank_mass=6.0)`` a variant. Every value is checked on
 construction and a bad one raises ``ValueError`` naming the field, its unit and its
-allowed range. :func:`parameter_table` renders the table used in the README.
+allowed range. :func:`parameter_table` renders the table of docs/parameters.md.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ class TwinParams:
         "guard, not physics: how far above the supply a PMA may be compressed (eq 8) before the "
         "state is treated as impossible; above what a fast co-contracted release compresses "
         "(test_compression_above_supply_follows_model)")
-    timestep: float = _param(0.001, "s", 0.0, 0.0025, "chosen by the convergence study (README); at most 2.5 ms: "
+    timestep: float = _param(0.001, "s", 0.0, 0.0025, "chosen by the convergence study (docs/internals.md); at most 2.5 ms: "
                              "the hip drive's explicit PD (200 rad/s) needs kv dt well below 2; it must also divide "
                              "the controller's period", low_open=True)
 

@@ -10,7 +10,7 @@ can compile these same functions instead of keeping a second copy of the physics
 Polynomials are written with ``+`` and ``*`` only, so they also accept numpy arrays.
 
 Sources: equations (7)-(10) of the paper in ``shared/seed/``; units as established in
-the project README (eq 10: percent and N -> bar gauge; eq 9: m -> m^3; eq 7: Pa abs).
+docs/using.md, "Units" (eq 10: percent and N -> bar gauge; eq 9: m -> m^3; eq 7: Pa abs).
 """
 
 from __future__ import annotations

@@ -288,16 +288,16 @@ def test_fault_set_undetected_faults_are_the_declared_ones(fault_set):
 
 
 @pytest.mark.slow
-def test_the_readmes_fault_results_are_this_fault_set(fault_set):
-    """README.md's fault table is generated from this set's runs (issue 24): when a change
+def test_the_fault_pages_results_are_this_fault_set(fault_set):
+    """docs/faults.md's fault table is generated from this set's runs (issue 24): when a change
     moves a figure, this fails until `make results` rewrites the README."""
     from hurex_mj.analysis.fault_table import check_written
-    from hurex_mj.analysis.readme_results import FAULTS_BEGIN, FAULTS_END, fault_results_markdown
+    from hurex_mj.analysis.results_pages import FAULTS_BEGIN, FAULTS_END, fault_results_markdown
 
-    readme = Path(__file__).resolve().parents[2] / "README.md"
+    readme = Path(__file__).resolve().parents[2] / "docs" / "faults.md"
     if not readme.is_file():
         pytest.skip("not run from a source checkout")
     out, result, _ = fault_set
     block = readme.read_text(encoding="utf-8").split(FAULTS_BEGIN, 1)[1].split(FAULTS_END, 1)[0].strip()
     fresh = fault_results_markdown(result.records, lambda record: check_written(out, record))
-    assert fresh == block, "README.md's fault results are stale: run `make results`"
+    assert fresh == block, "docs/faults.md's fault results are stale: run `make results`"

@@ -45,9 +45,9 @@ def test_the_generated_part_is_between_the_markers_only() -> None:
     assert re.search(r"^## Shipped scenarios", before, re.M), "the hand-written part was lost"
 
 
-def test_readme_holds_the_generated_parameter_table() -> None:
-    readme = Path(__file__).resolve().parents[2] / "README.md"
+def test_the_parameters_page_holds_the_generated_parameter_table() -> None:
+    readme = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
     if not readme.is_file():
         pytest.skip("not run from a source checkout")
     text = readme.read_text(encoding="utf-8")
-    assert with_parameters(text) == text, "README.md is out of date: run `make docs`"
+    assert with_parameters(text) == text, "docs/parameters.md is out of date: run `make docs`"

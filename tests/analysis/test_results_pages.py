@@ -1,4 +1,4 @@
-"""The README's results section is generated from a paper run, and a fresh run reproduces it (issue 24)."""
+"""The results page (docs/results.md) is generated from a paper run, and a fresh run reproduces it (issue 24)."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ from pathlib import Path
 import pytest
 
 from hurex_mj import cli
-from hurex_mj.analysis.readme_results import RESULTS_BEGIN, RESULTS_END, results_markdown
+from hurex_mj.analysis.results_pages import RESULTS_BEGIN, RESULTS_END, results_markdown
 from hurex_mj.sim.scenario import tagged
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def readme_block() -> str:
-    readme = ROOT / "README.md"
+def results_block() -> str:
+    readme = ROOT / "docs" / "results.md"
     if not readme.is_file():
         pytest.skip("not run from a source checkout")
     text = readme.read_text(encoding="utf-8")
@@ -49,9 +49,9 @@ def test_missing_runs_show_as_missing_not_as_figures() -> None:
     assert "of the" in text and "targets of the paper set are met" in text
 
 
-def test_the_readme_block_is_the_generated_kind() -> None:
-    """The README holds a generated block (the slow test below checks its figures)."""
-    block = readme_block()
+def test_the_results_page_block_is_the_generated_kind() -> None:
+    """The results page holds a generated block (the slow test below checks its figures)."""
+    block = results_block()
     assert block.startswith("### The paper set") and "### Beyond the paper" in block
 
 
@@ -68,10 +68,10 @@ def test_a_folder_that_is_no_paper_run_is_refused_in_one_line(tmp_path, capsys, 
 
 
 @pytest.mark.slow
-def test_a_fresh_paper_run_reproduces_the_readmes_results(tmp_path) -> None:
-    """The figures in the README are those of `make paper` on this code: when a change moves
-    one, this fails until `make results` rewrites the README."""
-    block = readme_block()
+def test_a_fresh_paper_run_reproduces_the_results_page(tmp_path) -> None:
+    """The figures of docs/results.md are those of `make paper` on this code: when a change
+    moves one, this fails until `make results` rewrites the page."""
+    block = results_block()
     out = tmp_path / "paper"
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     result = subprocess.run([sys.executable, "-m", "hurex_mj", "paper", "--out", str(out), "--no-figures"],
@@ -80,12 +80,12 @@ def test_a_fresh_paper_run_reproduces_the_readmes_results(tmp_path) -> None:
     records = json.loads((out / "metrics.json").read_text())
     study = json.loads((out / "gain_study.json").read_text())["rows"]
     fresh = results_markdown(records, study)
-    assert fresh == block, "README.md's results are stale: run `make results` (or `hurex-mj results --from OUT " \
-                           "--update README.md` on a fresh `hurex-mj paper --out OUT`)"
+    assert fresh == block, "docs/results.md is stale: run `make results` (or `hurex-mj results --from OUT " \
+                           "--update docs/results.md` on a fresh `hurex-mj paper --out OUT`)"
 
 
 def test_the_fault_table_counts_each_target_and_names_the_kinds_that_miss(tmp_path, capsys) -> None:
-    from hurex_mj.analysis.readme_results import fault_results_markdown
+    from hurex_mj.analysis.results_pages import fault_results_markdown
 
     def run(kind: str, detection_ms: float, peak: float = 3.0) -> dict:
         return {"scenario": f"sine_{kind}", "controller": "pid", "fault": {
