@@ -80,6 +80,7 @@ docs: install
 	$(BIN)/hurex-mj sweep-schema --update scenarios/sweeps/README.md
 	$(BIN)/hurex-mj params --update docs/parameters.md
 	$(BIN)/hurex-mj wire --update docs/bridge.md
+	cd / && $(abspath $(BIN))/python -m hurex_mj.analysis.geometry_figure $(abspath docs/geometry.png)
 	$(MAKE) install
 
 bench: install
