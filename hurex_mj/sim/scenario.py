@@ -22,7 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from hurex_mj.controllers import make_controller as make_named_controller
-from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text
+from hurex_mj.core.fields import Choice, FieldError, InputError, MissingInput, Text, declared, range_text
 from hurex_mj.core.resources import scenario_dir
 from hurex_mj.core.units import LONGEST_RUN_S
 from hurex_mj.physics.params import TwinParams
@@ -306,16 +306,42 @@ def _check_rest_state(scenario: Scenario, knee: float, hip: float, mean_force: f
     the twin would start with the cables slack, a dead device."""
     plant = scenario.plant
     try:
-        needed = float(max(holding_pressures_bar(plant, knee, hip, mean_force,
-                                                 scenario.muscle)))
+        rest = [float(p) for p in holding_pressures_bar(plant, knee, hip, mean_force, scenario.muscle)]
     except InputError as exc:
         raise ScenarioError(f"run.initial_mean_force_n: {exc}", key="run.initial_mean_force_n") from None
+    needed = max(rest)
     if needed > plant.supply_pressure_bar:
         raise ScenarioError(
             f"plant.supply_pressure_bar = {plant.supply_pressure_bar:g} bar cannot hold the initial rest state: "
             f"{mean_force:g} N of mean cable tension at the reference's first angle needs {needed:.2f} bar; "
             "raise the supply or lower the co-contraction ([run] initial_mean_force_n, cocontraction_force)",
             key="plant.supply_pressure_bar")
+    if scenario.safety.enabled:
+        _check_safety_at_rest(scenario.safety, knee, rest, mean_force)
+
+
+def _check_safety_at_rest(safety: SafetySettings, knee: float, rest: list[float], mean_force: float) -> None:
+    """ScenarioError for [safety] settings that act on the device at rest: a supervisor
+    tripped at 0 s latches a safe state before anything happened and, once latched, masks
+    what a later fault would trip. The rest state is the plant's (eq 10) holding the
+    reference's first angle at the run's initial mean cable tension."""
+    ceiling, headroom = safety.pressure_ceiling, safety.ceiling_headroom
+    k = int(rest[1] > rest[0])
+    lowest = rest[k] + headroom  # no inlet opens within the headroom below the ceiling
+    if not ceiling > lowest:
+        allowed = range_text(lowest, declared(safety)["pressure_ceiling"].high, "bar", low_open=True)
+        raise ScenarioError(
+            f"safety.pressure_ceiling_bar = {ceiling:g} bar is outside the allowed range {allowed}: the "
+            f"plant's rest state (the reference's first angle, {math.degrees(knee):.1f} deg, held at {mean_force:g} N "
+            f"of mean cable tension) has {rest[k]:.4g} bar in the {('flexor', 'extensor')[k]} PMA, and no inlet opens "
+            f"within ceiling_headroom_bar = {headroom:g} bar below the ceiling, so it would trip or clamp at rest",
+            key="safety.pressure_ceiling_bar")
+    if not safety.knee_min <= knee <= safety.knee_max:
+        key = "safety.knee_min_deg" if knee < safety.knee_min else "safety.knee_max_deg"
+        raise ScenarioError(
+            f"{key} = {math.degrees(safety.knee_min if knee < safety.knee_min else safety.knee_max):g} deg puts the "
+            f"reference's first angle, {math.degrees(knee):g} deg, where the run starts at rest, outside the soft "
+            "knee limits: the supervisor would trip at 0 s", key=key)
 
 
 __all__ = ["Scenario", "ScenarioError", "RunSettings", "TOP_LEVEL_KEYS", "shipped_scenarios", "resolve",
