@@ -1,7 +1,8 @@
 """The safety supervisor between the controller and the valves: limits, plausibility, watchdog, safe states.
 
-Every tick it sees what the controller saw (the measurement) and what it asked for, and
-returns the duties the valves get. It enforces, whatever the controller asks:
+Every tick it checks the reading as it is taken (:meth:`Supervisor.inspect`), then what the
+controller asked for (:meth:`Supervisor.decide`), and returns the duties the valves get. It
+enforces, whatever the controller asks:
 
 | check | cause | trips when (defaults in :class:`SafetySettings`) |
 |---|---|---|
@@ -16,7 +17,7 @@ returns the duties the valves get. It enforces, whatever the controller asks:
 | hip encoder vs the hip drive's command | `hip_command_mismatch`, `hip_jump`, `hip_frozen` | the hip reading off the reference's hip angle by more than `hip_tolerance`, its motion over a tick beyond the command's by more than `hip_jump_tolerance`, or repeating one value while the command moves more than `hip_frozen_tolerance` (:mod:`hurex_mj.sim.hip_checks`) |
 | load cell vs pressure (eq 10) | `force_mismatch` | a load cell differs from eq 10 at the measured pressure and knee by more than `force_tolerance` (at least 6 sigma of the load cells' stated noise), `persistence` ticks in a row |
 | pressure model (eqs 7-9, 14) | `pressure_rise` (filling with no inlet asked), `pressure_stuck` (not venting), `pressure_fall` | a PMA's pressure differs from the pneumatic model's one-tick predictions (from the last measurement and the duties sent), summed over `pressure_window` ticks, by more than `pressure_tolerance_bar` plus `pressure_model_error` of the predicted changes |
-| runaway confirmed | `pressure_runaway` | after a `pressure_rise` or `pressure_ceiling` trip, while held: that PMA's pressure keeps rising beyond the model's prediction for the duties sent (summed since the trip, the same tolerance) |
+| runaway confirmed | `pressure_runaway` | after a `pressure_rise` or `pressure_ceiling` trip of either PMA, whatever state is latched: that PMA's pressure keeps rising beyond the model's prediction for the duties sent (summed since the trip, the same tolerance) |
 | watchdog | `controller_exception`, `controller_missed_tick`, `controller_late_tick`, `controller_nonfinite` | the controller raised, gave no answer, answered after `latency_limit`, or gave a non-finite duty |
 
 On the first violation it latches a safe state until :meth:`Supervisor.reset`:
@@ -26,16 +27,18 @@ On the first violation it latches a safe state until :meth:`Supervisor.reset`:
 | `hold` | both valves closed | the air mass in each PMA is kept, so the cable forces and the knee stay where they are (eq 8 with no flow) |
 | `vent` | both exhaust at `vent_duty` | both PMAs empty slowly; the knee becomes back-drivable and the leg hangs |
 | `descent` | vent, closing both valves at any tick whose measured speed exceeds `descent_speed` | the leg is lowered to hanging no faster than that |
-| `brace` | the PMA whose pressure rose by itself exhausts fully, its antagonist fills fully | a stuck-open inlet cannot be closed; co-contraction balances it near mid-range, at most at the supply (<= the rating) |
+| `brace` | the PMA whose pressure rose by itself exhausts fully, its antagonist fills fully (held if it too rose by itself, exhausted if its runaway was confirmed too); `hold` once the braced PMA follows the model again for `brace_release` | a stuck-open inlet cannot be closed; co-contraction balances it near mid-range, at most at the supply (<= the rating); a knee past the soft limit brace drives it toward is braked |
 | `brake` | against the motion (measured velocity's sign at the trip): its antagonist fills fully, its agonist exhausts fully; `hold` once the speed is at most `brake_speed` (or after `brake_time`), at once at a trip no faster (:mod:`hurex_mj.sim.braking`) | a knee reaching a soft limit, or moving faster than the motion asked, is stopped before the hard stop instead of coasting on under hold; a held knee that trips either is switched to it |
 
-Which one per cause: :data:`SAFE_STATE_BY_CAUSE` (chosen from the simulation study of
-:mod:`hurex_mj.experiments.safe_states`, ``docs/faults.md``). A pressure above the model
-or the ceiling is first only a suspicion (a false alarm, or a valve that fails to vent,
-looks the same for a tick): it gets `hold`, the gentlest state, and escalates to `brace`
-(event `pressure_runaway`) only when the held PMA keeps filling. While latched, a
-measured pressure near the ceiling (`ceiling_headroom_bar`) still opens that PMA's exhaust. Every event is logged
-once per cause with time, cause, the values that tripped it and the reaction.
+Which one per cause, and which latched state gives way to which: :mod:`hurex_mj.sim.escalation`
+(chosen from the simulation study of :mod:`hurex_mj.experiments.safe_states`,
+``docs/faults.md``). A pressure above the model or the ceiling is first only a suspicion
+(a false alarm, or a valve that fails to vent, looks the same for a tick): it gets `hold`,
+the gentlest state, and escalates to `brace` (event `pressure_runaway`) only when that PMA
+keeps filling. While latched, a measured pressure near the ceiling (`ceiling_headroom_bar`)
+still opens that PMA's exhaust. Every event is logged once per cause (per cause and PMA for
+the pressure causes) with time, cause, the values that tripped it and the reaction, and
+again at each later change of state (a release, a braced knee at its soft limit).
 """
 
 from __future__ import annotations
@@ -46,8 +49,11 @@ from typing import Any
 
 from hurex_mj.core.fields import Choice, Field, Flag, check_declared, declare
 from hurex_mj.physics.params import TwinParams
+from hurex_mj.sim import escalation
+from hurex_mj.sim.bracing import brace_duties, past_braced_limit
 from hurex_mj.sim.braking import Brake
 from hurex_mj.sim.encoder_checks import LEAK, EncoderChecks
+from hurex_mj.sim.escalation import CAUSES, SAFE_STATE_BY_CAUSE, SAFE_STATES, SUSPECTED_RUNAWAY, event_key, next_state
 from hurex_mj.sim.hip_checks import HipChecks
 from hurex_mj.sim.load_cell_check import LoadCellCheck
 from hurex_mj.sim.pressure_checks import PressureChecks
@@ -55,28 +61,6 @@ from hurex_mj.sim.pressure_model import PressurePredictor
 from hurex_mj.sim.speed_limit import SpeedLimit
 from hurex_mj.sim.watchdog import checked_answer
 
-SAFE_STATES = ("hold", "vent", "descent", "brace", "brake")
-#: The safe state of each cause (the study in ``docs/faults.md``,
-#: :mod:`hurex_mj.experiments.safe_states`): a fault of the sensors or of the controller
-#: leaves the pneumatics sound, so closing the valves keeps the leg still; a PMA losing air
-#: cannot be held and is emptied slowly with its antagonist (vent). A pressure above the
-#: model or the ceiling is held first (:data:`SUSPECTED_RUNAWAY`); only a confirmed
-#: runaway, a held PMA filling by itself, is balanced by filling its antagonist (brace).
-#: A knee at a soft limit or faster than the motion asked is braked (held at speed, the knee
-#: coasts on to the hard stop), also when it was already held for another cause.
-SAFE_STATE_BY_CAUSE = {
-    "pressure_ceiling": "hold", "pressure_rise": "hold", "pressure_runaway": "brace", "pressure_stuck": "hold",
-    "pressure_fall": "vent", "force_mismatch": "hold",
-    "knee_soft_limit": "brake", "knee_velocity_limit": "brake", "cable_torque_limit": "hold",
-    "sensor_nan": "hold", "encoder_jump": "hold", "encoder_frozen": "hold", "encoder_velocity_mismatch": "hold",
-    "hip_command_mismatch": "hold", "hip_jump": "hold", "hip_frozen": "hold",
-    "controller_exception": "hold", "controller_missed_tick": "hold", "controller_late_tick": "hold",
-    "controller_nonfinite": "hold",
-}
-CAUSES = tuple(SAFE_STATE_BY_CAUSE)
-#: The causes that name one PMA as a suspected runaway: held, watched, escalated to
-#: ``pressure_runaway`` when the held PMA keeps filling.
-SUSPECTED_RUNAWAY = ("pressure_ceiling", "pressure_rise")
 #: The nominal device's largest net cable torque, N m: one PMA at the 6 bar supply, the
 #: other exhausted (eq 10 at eq 14's contractions), the largest over the +-1.5 rad knee
 #: range of :func:`hurex_mj.physics.statics.cable_torque_limits` (118.4 N m), rounded up.
@@ -156,6 +140,11 @@ class SafetySettings:
     brake_speed: float = declare(0.0349066, Field("rad/s", 0.0, 10.0, "chosen: 2 deg/s, the safe-state study"),
                                  "`brake` brakes while the knee moves on faster than this, then holds")
     brake_time: float = declare(0.5, Field("s", 0.0, 10.0, "chosen", low_open=True), "longest `brake` brakes")
+    brace_release: float = declare(
+        0.1, Field("s", 0.0, 10.0, "chosen: ten ticks in a row of a full pressure window within its tolerance, the "
+                   "pressure checks' own test of following the model (a stuck valve that frees itself)",
+                   low_open=True),
+        "`brace` gives way to `hold` once the braced PMA has followed the pressure model this long")
     safe_state: str = declare("auto", Choice(("auto",) + SAFE_STATES),
                               "`auto`: per cause (SAFE_STATE_BY_CAUSE); else this one for every cause (for study)")
 
@@ -192,7 +181,7 @@ class Supervisor:
         # the per-tick check groups, each with its own state (the sensors' noise widens their tolerances)
         self._encoder = EncoderChecks(s, sample_time, knee_noise)
         self._load_cells = LoadCellCheck(s, nominal, force_noise)
-        self._pressure = PressureChecks(s, pressure_noise)
+        self._pressure = PressureChecks(s, pressure_noise, sample_time)
         self._speed = SpeedLimit(s, sample_time)
         self._hip = HipChecks(s, sample_time, hip_noise, hip_delay)
         self._limits = (s.knee_min, s.knee_max, s.torque_limit, s.pressure_ceiling)
@@ -203,10 +192,12 @@ class Supervisor:
         """Clear the latch and the history (a new run, or the operator's reset)."""
         self.state: str | None = None
         self.events: list[Event] = []
-        self._causes: set[str] = set()
+        self._causes: set[Any] = set()  # escalation.event_key: a cause, or (cause, PMA)
         self._last: tuple[float, float, float, float] | None = None  # knee, velocity, p0, p1
         self._prediction: tuple[float, float] | None = None
-        self._runaway: int | None = None  # the PMA whose pressure rose beyond the model
+        self._runaway: int | None = None  # the PMA brace exhausts: the first named filling by itself
+        self._confirmed: set[int] = set()  # the PMAs whose runaway was confirmed and not released since
+        self._reading: tuple | None = None  # the inspected reading of this tick (time, knee, velocity, p0, p1, finite)
         self._sent: tuple[float, float] = (0.0, 0.0)  # the duties of the last tick
         self._brake = Brake.of(self.settings, self.sample_time)
         for checks in (self._encoder, self._load_cells, self._pressure, self._speed, self._hip):
@@ -218,19 +209,6 @@ class Supervisor:
         """The largest pressure window residual over its threshold so far (>= 1 is a trip): the
         margin a fault-free run leaves before a false alarm."""
         return self._pressure.peak_ratio
-
-    # the pressure checks' held suspect and tick, under the names the latch (_trip, _escalate) uses
-    @property
-    def _suspect(self) -> list | None:
-        return self._pressure.suspect
-
-    @_suspect.setter
-    def _suspect(self, value: list | None) -> None:
-        self._pressure.suspect = value
-
-    @property
-    def _tick(self) -> int:
-        return self._pressure.tick
 
     def force(self, t: float, cause: str, pma: int = 0) -> None:
         """Trip `cause` (naming PMA `pma` for the pressure causes) at the first tick at or
@@ -247,25 +225,43 @@ class Supervisor:
     # ---- the tick ----
     def filter(self, t: float, m: Any, answer: Any, latency: float, reference: Any = None) -> tuple[float, float]:
         """The duties for the valves, given the measurement `m` and the controller's `answer`
-        (two duties, None for a missed tick, or the exception it raised) after `latency` s.
-        `reference` is the tick's reference sample (the knee's and the hip's commanded motion:
-        the speed limit follows it, the hip encoder is checked against it); None: the absolute
-        speed limit only, and no hip command."""
+        (two duties, None for a missed tick, or the exception it raised) after `latency` s:
+        :meth:`inspect` (unless this tick's reading was inspected already), then :meth:`decide`."""
+        if self._reading is None or self._reading[0] != t:
+            self.inspect(t, m, reference)
+        return self.decide(t, answer, latency)
+
+    def inspect(self, t: float, m: Any, reference: Any = None) -> None:
+        """Every check of the tick's reading `m` (all but the watchdog's on the answer), as soon
+        as it is taken: a trip latches at the tick whose reading shows it, before anyone acts
+        on it. `reference` is the tick's reference sample (the knee's and the hip's commanded
+        motion: the speed limit follows it, the hip encoder is checked against it); None: the
+        absolute speed limit only, and no hip command."""
         knee, velocity, hip = float(m.knee), float(m.knee_velocity), float(m.hip)
         f0, f1 = float(m.cable_forces[0]), float(m.cable_forces[1])
         p0, p1 = float(m.pressures_bar[0]), float(m.pressures_bar[1])
         finite = math.isfinite(knee + velocity + hip + f0 + f1 + p0 + p1)
         speed_limit = self._speed.update(reference)
-        if self._forced is not None and t >= self._forced[0] and self._forced[1] not in self._causes:
-            self._runaway = self._forced[2]
-            self._trip(t, self._forced[1], (("forced", 1.0), ("pma", float(self._forced[2]))), detail="forced")
+        forced = self._forced
+        if forced is not None and t >= forced[0] and event_key(forced[1], forced[2]) not in self._causes:
+            self._runaway = forced[2]
+            self._trip(t, forced[1], (("forced", 1.0), ("pma", float(forced[2]))), detail="forced", pma=forced[2])
         if not finite:  # first: a controller fed NaN answers NaN, and the cause is the sensor
             self._trip(t, "sensor_nan", (("knee_rad", knee), ("knee_velocity_rad_s", velocity), ("force0_n", f0),
                                          ("force1_n", f1), ("p0_bar", p0), ("p1_bar", p1), ("hip_rad", hip)))
         else:
             self._limits_check(t, knee, velocity, f0, f1, p0, p1, speed_limit)
             self._plausibility(t, knee, velocity, f0, f1, p0, p1)
+            if self.state == "brace" and self.settings.safe_state == "auto":
+                self._brace_check(t, knee, p0, p1)
         self._hip.check(t, hip if finite else math.nan, reference, self._trip)
+        self._reading = (t, knee, velocity, p0, p1, finite)
+
+    def decide(self, t: float, answer: Any, latency: float) -> tuple[float, float]:
+        """The duties for the valves after :meth:`inspect` of this tick's reading: the
+        watchdog on the controller's `answer`, the safe state's duties once latched, the clamp."""
+        _, knee, velocity, p0, p1, finite = self._reading
+        self._reading = None
         duties = checked_answer(t, answer, latency, self.settings.latency_limit, self._trip)
         if self.state is not None:
             duties = self._safe_duties(velocity if finite else math.nan)
@@ -285,10 +281,9 @@ class Supervisor:
         torque = abs(f0 - f1) * self._radius
         if torque > tmax:
             self._trip(t, "cable_torque_limit", (("torque_nm", torque), ("limit_nm", tmax)))
-        if (p0 > ceiling or p1 > ceiling) and "pressure_ceiling" not in self._causes:
-            if self._runaway is None:  # the first PMA named stays the one braced against
-                self._runaway = 0 if p0 > p1 else 1
-            self._trip(t, "pressure_ceiling", (("p0_bar", p0), ("p1_bar", p1), ("ceiling_bar", ceiling)))
+        for k in sorted((0, 1), key=lambda j: -(p0, p1)[j]):  # the higher first: the one braced against
+            if (p0, p1)[k] > ceiling:
+                self._trip(t, "pressure_ceiling", (("p0_bar", p0), ("p1_bar", p1), ("ceiling_bar", ceiling)), pma=k)
 
     def _plausibility(self, t, knee, velocity, f0, f1, p0, p1) -> None:
         last = self._last
@@ -297,55 +292,87 @@ class Supervisor:
         self._load_cells.check(t, knee, (f0, f1), (p0, p1), self._trip)
         if self._prediction is not None and last is not None:
             self._pressure.check(t, (p0, p1), self._prediction, (last[2], last[3]), self._sent, self._causes,
-                                 self._runaway, self._pressure_trip, self._escalate)
+                                 lambda t, cause, values, k: self._trip(t, cause, values, pma=k), self._escalate)
 
-    def _pressure_trip(self, t: float, cause: str, values, filling: int | None) -> None:
-        """A pressure check's trip; `filling` names the PMA that filled by itself (the one braced against)."""
-        if filling is not None and self._runaway is None:
-            self._runaway = filling
-        self._trip(t, cause, values)
-
-    def _trip(self, t: float, cause: str, values, detail: str = "") -> None:
-        if cause in self._causes:
+    def _brace_check(self, t: float, knee: float, p0: float, p1: float) -> None:
+        """Brace's way out (:data:`hurex_mj.sim.escalation.RELEASES`, ``SWITCHES``): the braced PMA
+        follows the model again (released to hold), or the knee is past the soft limit brace
+        drives it toward (the antagonist filled) and is braked."""
+        k = 0 if self._runaway is None else self._runaway
+        if k in self._confirmed and self._pressure.follows(k):
+            self._confirmed.discard(k)
+            self.state = escalation.RELEASES["brace"]
+            self._pressure.watch(k)
+            self._log(t, "pressure_runaway", (("pma", float(k)), ("pressure_bar", (p0, p1)[k])),
+                      f"released from brace to {self.state}: PMA {k} follows the pressure model again, "
+                      f"watching PMA {k} for a runaway")
             return
-        self._causes.add(cause)
-        if self.state is None:
-            s = self.settings.safe_state
-            self.state = SAFE_STATE_BY_CAUSE[cause] if s == "auto" else s
-            reaction = f"safe state {self.state}"
-        elif self.state == "hold" and self.settings.safe_state == "auto" and SAFE_STATE_BY_CAUSE[cause] == "brake":
-            self.state = "brake"  # held, a knee moving on past a limit still has to be stopped
-            self._brake.reset()
-            reaction = "switched from hold to brake"
-        else:
-            reaction = f"already in safe state {self.state}"
-        if cause in SUSPECTED_RUNAWAY and self.state == "hold" and self._suspect is None and self._runaway is not None:
-            k = self._runaway
-            self._suspect = [None, 0.0, 0.0, self._tick]
-            reaction += f", watching PMA {k} for a runaway"
+        limit = past_braced_limit(k, knee, self._limits[0], self._limits[1])
+        if limit is not None:
+            self._switch(t, "knee_soft_limit", (("knee_rad", knee), ("limit_rad", limit)))
+
+    def _trip(self, t: float, cause: str, values, detail: str = "", pma: int | None = None) -> None:
+        key = event_key(cause, pma)
+        if key in self._causes:
+            return
+        self._causes.add(key)
+        reaction = self._switch(t, cause, values, log=False)
+        if cause in SUSPECTED_RUNAWAY and pma is not None:
+            if self._runaway is None:  # the first PMA named stays the one braced against
+                self._runaway = pma
+            if pma not in self._confirmed and self._pressure.watch(pma):
+                reaction += f", watching PMA {pma} for a runaway"
         if detail:
             reaction += f" ({detail})"
-        self.events.append(Event(float(t), cause, tuple((k, float(v)) for k, v in values), reaction))
+        self._log(t, cause, values, reaction)
 
-    def _escalate(self, t: float, values) -> None:
-        """A held suspect keeps filling: a confirmed runaway (``pressure_runaway``)."""
-        self._suspect = None
-        self._causes.add("pressure_runaway")
+    def _switch(self, t: float, cause: str, values, log: bool = True) -> str:
+        """Latch, or switch to, the state `cause` asks for (:func:`hurex_mj.sim.escalation.next_state`);
+        the reaction's text. With `log`, an event is logged only when the state changed."""
+        s = self.settings.safe_state
         before = self.state
-        if self.settings.safe_state == "auto":
-            self.state = SAFE_STATE_BY_CAUSE["pressure_runaway"]
-        reaction = f"escalated from {before} to {self.state}" if self.state != before else f"kept {before} (forced)"
-        self.events.append(Event(float(t), "pressure_runaway", tuple((k, float(v)) for k, v in values), reaction))
+        self.state = next_state(before, SAFE_STATE_BY_CAUSE[cause] if s == "auto" else s, s == "auto")
+        if self.state == "brake" and before != "brake":
+            self._brake.reset()
+        if before is None:
+            reaction = f"safe state {self.state}"
+        elif self.state != before:
+            reaction = f"switched from {before} to {self.state}"
+        else:
+            reaction = f"already in safe state {self.state}"
+        if log and self.state != before:
+            self._log(t, cause, values, reaction)
+        return reaction
+
+    def _escalate(self, t: float, k: int, values) -> None:
+        """Watched suspect PMA `k` keeps filling: a confirmed runaway (``pressure_runaway``)."""
+        self._causes.add(("pressure_runaway", k))
+        self._confirmed.add(k)
+        before = self.state
+        auto = self.settings.safe_state == "auto"
+        self.state = next_state(before, SAFE_STATE_BY_CAUSE["pressure_runaway"], auto)
+        if self.state == "brace" and before != "brace":
+            self._runaway = k
+        reaction = (f"escalated from {before} to {self.state}" if self.state != before else
+                    f"kept {before} (forced)" if not auto else f"already in safe state {before}")
+        self._log(t, "pressure_runaway", values, reaction)
+
+    def _log(self, t: float, cause: str, values, reaction: str) -> None:
+        self.events.append(Event(float(t), cause, tuple((k, float(v)) for k, v in values), reaction))
 
     # ---- what the valves get ----
     def _safe_duties(self, velocity: float) -> tuple[float, float]:
         state, vent = self.state, -self.settings.vent_duty
         if state == "hold" or state == "descent" and not abs(velocity) <= self.settings.descent_speed:  # NaN: hold
             return 0.0, 0.0
-        if state == "brace":  # a PMA filling by itself: exhaust it fully, fill its antagonist to balance it
-            return (-1.0, 1.0) if self._runaway in (None, 0) else (1.0, -1.0)
+        if state == "brace":  # a PMA filling by itself: exhaust it fully, balance it with its antagonist
+            k = 0 if self._runaway is None else self._runaway
+            return brace_duties(k, self._pressure.suspects[1 - k] is not None, 1 - k in self._confirmed)
         if state == "brake":  # against the motion, then "hold" for good
             duties, self.state = self._brake.step(velocity)
+            if self.state == "hold":  # a confirmed runaway not released is watched again, held
+                for k in self._confirmed:
+                    self._pressure.watch(k)
             return duties
         return vent, vent
 
