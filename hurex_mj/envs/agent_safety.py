@@ -17,8 +17,10 @@ input error (the envs raise :class:`~hurex_mj.core.fields.InputError`), not a wa
 How an agent sees the supervisor (:class:`SafetyView`): two observation entries,
 ``safety_tripped`` (0 or 1: the supervisor has latched a safe state) and ``safety_cause``
 (the index in :data:`SAFETY_CAUSES` of the cause that latched it, -1 while none has), and
-the end of the episode at the step that latched it (see the environments' module docs for
-why it is a termination).
+the end of the episode at the step whose reading latched it: the loop hands each reading to
+the supervisor as it is taken (:meth:`hurex_mj.sim.supervisor.Supervisor.inspect`), so a
+reading that trips it, a NaN included, is shown with the trip, never acted on, as in a run
+(see the environments' module docs for why it is a termination).
 """
 
 from __future__ import annotations

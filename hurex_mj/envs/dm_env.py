@@ -37,7 +37,8 @@ cable tension (:func:`hurex_mj.sim.build.initial_mean_force`).
 
 Safety supervisor: on by default, configured by the scenario's ``[safety]`` table
 (``safety=False`` or ``[safety] enabled = false`` runs the bare agent). It stands between
-the action and the valves. The step whose action it refuses (it latches a safe state)
+the action and the valves, and checks each reading as it is taken. The step whose reading
+trips it (it latches a safe state; a run of the scenario refuses the answer to that reading)
 is the last of the episode: ``dm_env.termination`` (discount 0), with that step's reward
 and ``safety_tripped`` = 1 in its observation; ``events`` lists what was logged. A
 termination rather than a truncation: once latched the supervisor owns the valves until

@@ -46,8 +46,11 @@ pressure in (0, supply + margin]), widened by one quantisation step of the chann
 Gaussian noise is unbounded. The angles have no bound of their own in the checks. The
 readings include the scenario's sensor faults; its plant and valve faults act on the twin;
 its controller faults do not apply (the agent is the controller). A failed sensor can read
-NaN (an encoder dropout): that observation is outside the space, and the supervisor, which
-reads what the agent read, latches at the next step.
+NaN (an encoder dropout): the supervisor checks each reading as it is taken, so the step
+whose reading is NaN is the one that terminates (``safety_cause`` ``sensor_nan``, as a run
+trips on that tick), and its observation shows each NaN channel at its last reading, so it
+stays in the space (``env.measurement`` is the raw reading). Without the supervisor
+(``safety=False``) the NaN is shown as read, outside the space.
 
 ## Reward, episode end
 
@@ -71,8 +74,9 @@ True with ``error`` (the exception's message) and ``time`` (s). A further ``step
 (``safety=False``, or ``[safety] enabled = false``, for a bare agent); it stands between
 the action and the valves (:mod:`hurex_mj.envs.agent_safety`: the env drives the tick of
 :class:`hurex_mj.sim.runner.ClosedLoop` in agent mode; ``env.loop.run_log()`` is the
-episode's RunLog, every tick with the final state once the episode has ended). The step at which it latches
-a safe state returns ``terminated=True`` with that step's reward, ``safety_tripped`` = 1
+episode's RunLog, every tick with the final state once the episode has ended). It checks each reading
+as it is taken: the step whose reading trips it (the agent never acts on that reading)
+returns ``terminated=True`` with that step's reward, ``safety_tripped`` = 1
 in the observation, and info ``safety_tripped`` True, ``safety_cause`` (the cause's name)
 and ``safety_events`` (every event logged: time_s, cause, values, reaction). Terminated,
 not truncated: once latched the supervisor owns the valves until an operator reset, so the
@@ -210,6 +214,10 @@ class KneeGymEnv(gymnasium.Env):
         error = self.twin.knee - loop.reference_sample.angle
         reward = 1.0 / (1.0 + (error / REWARD_SCALE_RAD) ** 2)
         terminated = self.safety.tripped
+        if terminated and not np.all(np.isfinite(observation)):
+            # a failed sensor's NaN trips the supervisor on this very reading (sensor_nan):
+            # the terminal observation keeps that channel's last reading, inside the space
+            observation = np.where(np.isfinite(observation), observation, self._last_observation)
         truncated = not terminated and loop.tick >= self.n_steps
         self._running = not (terminated or truncated)
         if not self._running:

@@ -207,14 +207,19 @@ class ClosedLoop:
     def observe(self) -> None:
         """Read the sensors and the reference after the twin was stepped by one sample time."""
         truth = self.twin.truth_sample()
-        self._read(truth, self.twin.measure_sample(truth))
         self._tick += 1
+        self._read(truth, self.twin.measure_sample(truth))
 
     def _read(self, truth: tuple, measurement) -> None:
         self._truth = truth
         faults = self.faults
         self._measurement = measurement if faults is None or not faults.sensors else faults.measure(measurement)
         self.reference_sample = self.reference.sample(truth[0])
+        if self.supervisor is not None and self._tick < self.n_ticks:  # the final state is logged, not acted on
+            # the supervisor checks the reading as it is taken: an agent is shown the reading
+            # that trips it with the trip (the env's step ends there), as a run refuses the
+            # answer to it
+            self.supervisor.inspect(truth[0], self._measurement, self.reference_sample)
 
     def finish(self) -> None:
         """Log the final state (the run's last row, with the duties the valves hold now)."""

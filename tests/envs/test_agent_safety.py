@@ -62,17 +62,20 @@ def _assert_one_tick(scenario, duration, episode: RunLog, steps: int):
     for name in STATE:
         assert np.array_equal(getattr(episode, name), getattr(alone, name)[:steps + 1], equal_nan=True), name
     assert np.array_equal(episode.duties[:steps], alone.duties[:steps])
-    assert list(episode.events) == [e for e in alone.events if e["time_s"] <= episode.time[steps - 1]]
+    # the supervisor checked every reading the episode took (its final state's too, when it tripped there)
+    assert list(episode.events) == [e for e in alone.events if e["time_s"] <= episode.time[steps]]
 
 
 def _gym_episode(env, controller, seed):
-    """Run `env` with `controller` choosing each action from the env's measurement; every step's outcome."""
+    """Run `env` with `controller` choosing each action from the env's measurement; every step's
+    outcome, with the time of the reading it returns."""
     obs, _ = env.reset(seed=seed)
     out = []
     for _ in range(env.n_steps):
         t = env.twin.time
         action = controller.step(t, env.measurement, env.reference.sample(t))
-        out.append((t,) + env.step(np.asarray(action, dtype=float)))
+        outcome = env.step(np.asarray(action, dtype=float))
+        out.append((env.loop.time,) + outcome)
         if out[-1][3] or out[-1][4]:
             break
     return obs, out
@@ -110,7 +113,8 @@ def test_the_dm_env_task_terminates_with_discount_zero_at_the_same_tick():
     while not step.last():
         t = env.twin.time
         step = env.step(np.asarray(controller.step(t, env.measurement, env.reference.sample(t)), dtype=float))
-    assert t == first["time_s"] and step.discount == 0.0 and step.reward > 0.0
+    # the step whose reading tripped the supervisor ends the episode, at the run's tick
+    assert env.loop.time == first["time_s"] and step.discount == 0.0 and step.reward > 0.0
     assert step.observation["safety_tripped"][0] == 1.0
     assert SAFETY_CAUSES[int(step.observation["safety_cause"][0])] == first["cause"] == env.events[0]["cause"]
     _assert_one_tick(scenario, duration, env.loop.run_log(), env.loop.tick)
