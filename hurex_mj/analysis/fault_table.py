@@ -200,7 +200,8 @@ def _row(name: str, controller: str, record: Mapping[str, Any], f: Mapping[str, 
 
 
 def _safe_state(f: Mapping[str, Any]) -> str:
-    """The safe state latched on detection, and the ones it escalated to (hold, then brace at +20 ms)."""
+    """The safe state latched on detection, and each it changed to after (hold, then brace at +20 ms, then
+    hold at +480 ms: an escalation, a switch, a release)."""
     escalations = f.get("escalations") or []
     return ", then ".join([f["safe_state"] or "-", *escalations])
 

@@ -36,6 +36,8 @@ CEILING_BAND_BAR = 0.05
 #: Two duties this close are the same (the log stores the duties the valves got, clipped).
 DUTY_TOL = 1e-12
 _SAFE_STATE_TEXT = re.compile(r"safe state (\w+)")
+#: A later event's change of the latched state (an escalation, a switch, a release): the state taken.
+_STATE_CHANGE = re.compile(r"(?:escalated|switched|released) from \w+ to (\w+)")
 #: Runs stepped together by the false-alarm checks: each holds a MuJoCo model and data of
 #: its own (megabytes), so hundreds of seeds x cases run in batches of this many.
 LOCKSTEP_BATCH = 400
@@ -133,8 +135,9 @@ def fault_figures(log: Any, scenario: Scenario) -> dict[str, Any]:
         "cause": first["cause"] if first is not None else "",
         "reaction": first["reaction"] if first is not None else "",
         "safe_state": state,
-        "escalations": [f"{e['reaction'].rsplit(' ', 1)[-1]} at +{(e['time_s'] - first['time_s']) * 1e3:.0f} ms"
-                        for e in after_start[1:] if e["reaction"].startswith("escalated")] if first is not None else [],
+        "escalations": [f"{change.group(1)} at +{(e['time_s'] - first['time_s']) * 1e3:.0f} ms"
+                        for e in after_start[1:] if (change := _STATE_CHANGE.match(e["reaction"]))]
+                       if first is not None else [],
         "detection_ms": (first["time_s"] - start) * 1e3 if first is not None else math.nan,
         "safe_state_ticks_after_detection": ticks,
         "peak_pressure_bar": float(np.max(log.pressures_bar)),

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from hurex_mj.core.units import EQ14_OFFSET_RAD, PERCENT_PER_M
+from hurex_mj.experiments.fault_checks import fault_figures
 from hurex_mj.physics import pneumatic_kernel as kernel
 from hurex_mj.physics.params import TwinParams
 from hurex_mj.sim.build import run_scenario
@@ -66,6 +67,8 @@ def test_brace_gives_way_to_hold_once_the_braced_pma_follows_the_model_again(con
     assert _within_limits(scenario, log) and np.degrees(log.knee.min()) > -30.0
     after = log.time > released[0]["time_s"]
     assert np.all(log.duties[after] != 1.0)  # no PMA is filled by a safe state after the release
+    states = [change.split(" at ")[0] for change in fault_figures(log, scenario)["escalations"]]
+    assert states == ["brace", "hold"]  # the fault table's safe-state column shows the release
 
 
 def test_a_knee_past_the_soft_limit_brace_drives_it_toward_is_braked():
