@@ -18,7 +18,7 @@ Conventions (stated once, used everywhere):
 | `rmse_second_half_deg` | degree | the same over the second half of the run (after the start-up transient) |
 | `max_abs_error_deg` | degree | largest absolute tracking error |
 | `mean_error_deg` | degree | mean tracking error (bias) |
-| `phase_lag_s` | s | time shift that best aligns the knee with the reference (least squares); + = the knee lags; NaN for a constant reference |
+| `phase_lag_s` | s | the smallest time shift that best aligns the knee with the reference (least squares); + = the knee lags; on a periodic reference (:func:`reference_period_s`) searched within half its period, so a lag never aliases by a period; NaN for a constant reference, and where the best shift is half a period (the sign cannot be told) |
 | `air_used_g`, `air_used_nl` | g, normal litres (DIN 1343) | air drawn from the supply, both PMAs, net of back-flow |
 | `valve_reversals` | count | sign changes of each valve duty, ignoring duties within the dead band, summed over both valves |
 | `peak_pressure_bar`, `min_pressure_bar` | bar gauge | highest / lowest PMA pressure of either muscle |
@@ -60,8 +60,26 @@ REVERSAL_DEADBAND = 0.005
 SATURATION_DUTY = 0.999
 #: A PMA within this of a pressure limit (the supply, or 0 bar gauge) is at that limit, bar.
 PRESSURE_LIMIT_MARGIN_BAR = 0.05
-#: Largest lag searched by :func:`phase_lag_s`, s (also capped at a quarter of the run).
+#: Largest lag searched by :func:`phase_lag_s`, s (also capped at a quarter of the run, and
+#: below half the reference's period when it has one).
 MAX_LAG_S = 2.0
+#: A reference is periodic when its correlation with itself shifted by one period (over the
+#: overlap, mean removed) reaches this: a shift by that period fits almost as well as none,
+#: so a lag search wider than half of it can alias (chosen: a gait or sine repeats far
+#: closer than this; a step or a chirp does not repeat at all).
+PERIODIC_CORRELATION = 0.8
+
+
+#: The keys of :func:`compute_metrics` after its labels, in order (the module's table): the
+#: names a sweep's ``[answer] metric`` and its table's columns are checked against.
+METRICS = ("duration_s", "rmse_deg", "rmse_second_half_deg", "max_abs_error_deg", "mean_error_deg", "phase_lag_s",
+           "air_used_g", "air_used_nl", "valve_reversals", "peak_pressure_bar", "min_pressure_bar",
+           "supply_pressure_bar", "duty_saturation_fraction", "duty_saturation_fraction_flexor",
+           "duty_saturation_fraction_extensor", "pressure_at_supply_fraction", "pressure_at_atmosphere_fraction",
+           "peak_cable_force_n", "min_cable_force_n", "tick_mean_us", "tick_median_us", "tick_p99_us", "tick_max_us",
+           "ticks")
+#: The keys of :func:`event_metrics` that are numbers (the others are a flag, a list and a cause).
+EVENT_NUMBERS = ("event_count", "first_event_s")
 
 
 def _window(log: RunLog, start: float) -> np.ndarray:
@@ -92,20 +110,56 @@ def mean_error_deg(log: RunLog, start: float = 0.0) -> float:
     return float(np.mean(tracking_error_deg(log)[_window(log, start)]))
 
 
+def reference_period_s(log: RunLog, correlation: float = PERIODIC_CORRELATION) -> float:
+    """The reference's period, s: the first shift, after the reference first correlates
+    negatively with itself, at which its correlation with itself (mean removed, over the
+    overlap) peaks at `correlation` or more; only shifts up to half the run are looked at.
+    NaN for a reference that does not repeat within the run (a step, a chirp, a constant)."""
+    t = log.time
+    x = np.asarray(log.reference, float) - float(np.mean(log.reference))
+    n = len(x)
+    if n < 4 or np.ptp(x) <= 1e-12:
+        return math.nan
+    spectrum = np.fft.rfft(x, 2 * n)
+    products = np.fft.irfft(spectrum * np.conj(spectrum), 2 * n)[:n]  # sum x[i + k] x[i], k = 0 .. n-1
+    squares = np.concatenate(([0.0], np.cumsum(x ** 2)))
+    shifts = np.arange(1, n // 2)
+    energy = np.sqrt((squares[n] - squares[shifts]) * squares[n - shifts])  # |x[k:]| |x[:n-k]|
+    r = products[shifts] / np.where(energy > 0.0, energy, np.inf)
+    negative = np.flatnonzero(r < 0.0)
+    if not len(negative):
+        return math.nan
+    for i in range(int(negative[0]) + 1, len(r) - 1):
+        if r[i] >= correlation and r[i] >= r[i - 1] and r[i] >= r[i + 1]:
+            return float(shifts[i] * np.median(np.diff(t)))
+    return math.nan
+
+
 def phase_lag_s(log: RunLog, max_lag: float = MAX_LAG_S) -> float:
-    """Time lag of the knee behind the reference, s (+ = knee late), by least squares.
+    """Time lag of the knee behind the reference, s (+ = knee late), by least squares: the
+    smallest shift that fits.
 
     Finds tau minimising sum (knee(t) - reference(t - tau))^2 over the samples where
-    t - tau lies in the run: a coarse search on the sample grid within +-`max_lag` s
-    (at most a quarter of the run), refined by Gauss-Newton with linear interpolation.
-    NaN when the reference does not move (no lag is defined).
+    t - tau lies in the run: a coarse search on the sample grid within +-`max_lag` s (at
+    most a quarter of the run, and less than half the reference's period when it has one,
+    :func:`reference_period_s`: a periodic reference shifted by a period fits again, and the
+    overlap of a longer shift leaves out the start-up transient, so a wider search can land a
+    period away), refined by Gauss-Newton with linear interpolation. NaN when the reference
+    does not move (no lag is defined), and when the best shift on the grid is half a period
+    (a lag of half a period either way fits alike: its sign cannot be told).
     """
     t, ref, knee = log.time, log.reference, log.knee
     if len(t) < 4 or np.ptp(ref) <= 1e-12:
         return math.nan
     dt = float(np.median(np.diff(t)))
     max_shift = int(min(max_lag, 0.25 * (t[-1] - t[0])) / dt)
-    tau = _coarse_lag(ref, knee, max_shift) * dt
+    period = reference_period_s(log)
+    half_period = int(round(period / dt) - 1) // 2 if math.isfinite(period) else max_shift + 1
+    max_shift = min(max_shift, half_period)
+    shift = _coarse_lag(ref, knee, max_shift)
+    if abs(shift) == half_period:
+        return math.nan
+    tau = shift * dt
     slope = np.gradient(ref, t)
     for _ in range(20):
         shifted = t - tau

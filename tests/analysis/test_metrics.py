@@ -240,3 +240,45 @@ def test_second_half_rmse_leaves_out_the_start_up_transient():
     record = metrics.compute_metrics(make_log(knee, reference))
     assert record["rmse_deg"] == pytest.approx(math.sqrt(4.0 * 500 / n))
     assert record["rmse_second_half_deg"] == 0.0
+
+
+def _walking_log(lag: float, stride: float = 1.1, duration: float = 10.0, transient: float = 0.0) -> RunLog:
+    """A gait-like periodic reference (two harmonics) and a knee `lag` s late, held at the
+    start angle for the first `transient` s (a start-up transient)."""
+    t = np.arange(int(round(duration / DT)) + 1) * DT
+    w = 2.0 * math.pi / stride
+
+    def gait(s):
+        return AMPLITUDE * (np.sin(w * s) + 0.4 * np.sin(2.0 * w * s + 0.7))
+    knee = gait(t - lag)
+    knee[t < transient] = gait(0.0)
+    return make_log(knee, gait(t), t=t)
+
+
+def test_the_lag_on_a_periodic_reference_is_the_smallest_shift_not_one_a_period_away():
+    # the start-up transient sits outside the overlap of a shift by one period, which then
+    # fits better than the true small lag: the lag must not alias to it (issue 26 item 16)
+    log = _walking_log(0.03, transient=1.1)
+    assert metrics.phase_lag_s(log) == pytest.approx(0.03, abs=0.02)
+    assert metrics.reference_period_s(log) == pytest.approx(1.1, abs=DT)
+    assert metrics.phase_lag_s(_walking_log(-0.04, transient=1.1)) == pytest.approx(-0.04, abs=0.02)
+    assert metrics.phase_lag_s(_walking_log(0.2)) == pytest.approx(0.2, abs=1e-4)
+
+
+def test_a_lag_of_half_a_period_has_no_sign_and_is_nan():
+    assert math.isnan(metrics.phase_lag_s(_walking_log(0.55)))
+
+
+def test_a_reference_that_does_not_repeat_has_no_period_and_keeps_the_wide_search():
+    t = np.arange(801) * DT
+    step = np.where(t >= 1.0, AMPLITUDE, 0.0)
+    smooth = AMPLITUDE * np.clip((t - 1.0) / 0.5, 0.0, 1.0)
+    assert math.isnan(metrics.reference_period_s(make_log(step, step, t=t)))
+    assert metrics.phase_lag_s(make_log(np.interp(t - 0.3, t, smooth), smooth, t=t)) == pytest.approx(0.3, abs=1e-3)
+    assert math.isnan(metrics.reference_period_s(make_log(np.zeros(50), np.zeros(50))))
+
+
+def test_metrics_declares_every_key_of_compute_metrics_in_order():
+    record = metrics.compute_metrics(sine_log(0.05), supply_pressure_bar=6.0, scenario="s")
+    assert tuple(record)[1:] == metrics.METRICS
+    assert set(metrics.EVENT_NUMBERS) <= set(metrics.event_metrics(make_log(np.zeros(5), np.zeros(5))))
