@@ -132,3 +132,14 @@ def test_parse_names_keys_without_a_file() -> None:
     with pytest.raises(SweepError) as info:
         parse_sweep({"base": "nominal_sine", "design": {"kind": "grid"}})
     assert info.value.key == "axis"
+
+
+def test_an_answer_metric_that_no_run_measures_is_refused_before_any_case_runs(tmp_path: Path) -> None:
+    grid = ('base = "nominal_sine"\n[design]\nkind = "grid"\n[[axis]]\nkey = "plant.knee_friction_scale"\n'
+            'values = [0.5, 1.0]\n[answer]\naxis = "plant.knee_friction_scale"\ncontroller = "pid"\n'
+            'at_most = 1.0\n')
+    with pytest.raises(SweepError, match="answer.metric = 'rmse' is not a metric of a run; metrics: .*rmse_deg") as info:
+        load_sweep(_write(tmp_path, grid + 'metric = "rmse"\n'))
+    assert info.value.key == "answer.metric"
+    assert load_sweep(_write(tmp_path, grid + 'metric = "phase_lag_s"\n')).answer.metric == "phase_lag_s"
+    assert load_sweep(_write(tmp_path, grid + 'metric = "event_count"\n')).answer.metric == "event_count"

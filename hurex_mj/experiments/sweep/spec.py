@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from hurex_mj.analysis.metrics import EVENT_NUMBERS, METRICS
 from hurex_mj.controllers import CONTROLLERS
 from hurex_mj.core.fields import Choice, Field, FieldError, InputError, MissingInput, Names, Spec, Text, spec_table
 from hurex_mj.core.resources import scenario_dir
@@ -82,6 +83,8 @@ ANSWER_KEYS: dict[str, tuple[Spec, Any, str]] = {
     "metric": (Text(r"[a-z][a-z0-9_]*", "a metric name (a column of the table)"), "rmse_deg", "the metric"),
     "at_most": (THRESHOLD, "required", "the threshold, in the metric's unit"),
 }
+#: What an [answer] can hold to a threshold: every number a run's metrics give.
+ANSWER_METRICS = METRICS + EVENT_NUMBERS
 SPEC_TOP_LEVEL = tuple(SPEC_KEYS) + ("scenario", "design", "axis", "report", "answer")
 
 
@@ -376,6 +379,9 @@ def _answer(table: Mapping[str, Any], design: str, axes: tuple[Axis, ...], contr
     if values["controller"] not in controllers:
         raise SweepError(f"answer.controller = {values['controller']!r} is not run; controllers: "
                          f"{', '.join(controllers)}", key="answer.controller")
+    if values.get("metric", "rmse_deg") not in ANSWER_METRICS:
+        raise SweepError(f"answer.metric = {values['metric']!r} is not a metric of a run; metrics: "
+                         f"{', '.join(ANSWER_METRICS)}", key="answer.metric")
     return Answer(values["axis"], values["controller"], float(values["at_most"]), values.get("metric", "rmse_deg"))
 
 
