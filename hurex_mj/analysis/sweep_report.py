@@ -9,6 +9,11 @@ each the case's resolved scenario with that controller: ``hurex-mj run`` on the 
 repeats the run. With an ``[answer]`` (grid designs): for each value of the other axes,
 the smallest value of the answer's axis from which every larger value meets the
 threshold, with the air use, the peak pressure and the supply margin there.
+
+A partial sweep (``--limit``, or runs still to do) says so with its count of runs done of the
+design's, and its answer holds only the combinations whose runs at every grid value of the
+answer's axis are done: the others are counted as not decided, never reported as "no
+value works".
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ class SpecSummary:
     design: str
     keys: tuple[str, ...]
     controllers: tuple[str, ...]
-    cases: int
+    cases: int  # of the whole design (a --limit runs fewer)
     within_deg: float
     worst: int
     answer: dict[str, Any] | None
@@ -48,11 +53,21 @@ class SpecSummary:
 
     @classmethod
     def of(cls, spec: Any, cases: int) -> "SpecSummary":
+        """The summary of `spec` (a SweepSpec) whose whole design has `cases` cases."""
         answer = spec.answer
+        grid = {a.key: tuple(a.values) for a in spec.axes}
         return cls(spec.name, spec.description, str(spec.base), spec.design, tuple(spec.keys),
                    tuple(spec.controllers), cases, spec.within_deg, spec.worst,
                    None if answer is None else dict(axis=answer.axis, controller=answer.controller,
-                                                    metric=answer.metric, at_most=answer.at_most), spec.text)
+                                                    metric=answer.metric, at_most=answer.at_most,
+                                                    values=grid.get(answer.axis, ()),
+                                                    combinations=math.prod(len(v) for k, v in grid.items()
+                                                                           if k != answer.axis)), spec.text)
+
+    @property
+    def runs(self) -> int:
+        """Runs of the whole design: every case with every controller."""
+        return self.cases * len(self.controllers)
 
 
 def _values(rows: Sequence[dict[str, Any]], metric: str) -> np.ndarray:
@@ -83,7 +98,10 @@ def summary(rows: Sequence[dict[str, Any]], controller: str, within_deg: float) 
 
 def answer(rows: Sequence[dict[str, Any]], keys: Sequence[str], spec: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Per combination of the other axes: the smallest value of spec["axis"] from which the
-    controller's metric stays <= at_most for every larger value (None when none does)."""
+    controller's metric stays <= at_most for every larger value (None when none does).
+
+    With spec["values"] (the axis's grid values), a combination without a run at each of them
+    is left out: what its missing runs would give is not known."""
     axis, metric, limit = spec["axis"], spec["metric"], spec["at_most"]
     others = [k for k in keys if k != axis]
     mine = [r for r in rows if r["controller"] == spec["controller"]]
@@ -91,7 +109,10 @@ def answer(rows: Sequence[dict[str, Any]], keys: Sequence[str], spec: Mapping[st
     for r in mine:
         groups.setdefault(tuple(r[k] for k in others), []).append(r)
     found = []
+    needed = set(spec.get("values") or ())
     for combo, runs in sorted(groups.items(), key=lambda item: tuple((str(type(v)), v) for v in item[0])):
+        if not needed <= {r[axis] for r in runs}:
+            continue
         runs = sorted(runs, key=lambda r: r[axis])
 
         def meets(r: dict[str, Any]) -> bool:
@@ -102,7 +123,8 @@ def answer(rows: Sequence[dict[str, Any]], keys: Sequence[str], spec: Mapping[st
                 smallest = runs[k]
                 break
         row = {**dict(zip(others, combo)), "smallest": None if smallest is None else smallest[axis],
-               "best": min((float(r[metric]) for r in runs if r["status"] == "ok"), default=math.nan)}
+               "best": min((float(r[metric]) for r in runs if r["status"] == "ok" and r.get(metric) is not None),
+                           default=math.nan)}
         if smallest is not None:
             row.update({metric: smallest[metric], "air_used_g": smallest.get("air_used_g"),
                         "peak_pressure_bar": smallest.get("peak_pressure_bar"),
@@ -187,6 +209,10 @@ def summary_lines(rows: Sequence[dict[str, Any]], spec: SpecSummary, level: str 
                       "('-': no value of the grid does).", ""]
         found = answer(rows, spec.keys, a)
         others = [k for k in spec.keys if k != a["axis"]]
+        undecided = a.get("combinations", len(found)) - len(found)
+        if undecided:
+            lines += [f"Partial: {undecided} of {a['combinations']} combinations of the other axes are not decided "
+                      f"(not every value of `{a['axis']}` has run for them); they are left out below.", ""]
         lines += ["| " + " | ".join(f"`{k}`" for k in others) + f" | smallest `{a['axis']}` | {a['metric']} there | "
                   "air there, g | peak pressure, bar | supply margin, bar | best of the grid |",
                   "|---" * (len(others) + 6) + "|"]
@@ -200,15 +226,18 @@ def summary_lines(rows: Sequence[dict[str, Any]], spec: SpecSummary, level: str 
 
 def write_report(out: Path, rows: Sequence[dict[str, Any]], *, spec: SpecSummary,
                  case_data: Mapping[str, Mapping[str, Any]], figures: Mapping[str, Path], command: str = "",
-                 elapsed_s: float = 0.0, pending: int = 0) -> Path:
-    """SWEEP.md (and worst/*.toml) in `out`; returns its path."""
+                 elapsed_s: float = 0.0) -> Path:
+    """SWEEP.md (and worst/*.toml) in `out`; returns its path. The runs not in `rows` are
+    counted as not run yet (a partial sweep says so)."""
     worst = write_worst(out, rows, spec.controllers, spec.worst, case_data, spec.name)
     done = len(rows)
-    lines = [f"# Sweep `{spec.name}`", "", spec.description, "",
+    pending = spec.runs - done
+    lines = [f"# Sweep `{spec.name}`" + (" (partial)" if pending else ""), "", spec.description, "",
              f"Base scenario `{Path(spec.base).name}`; {spec.design} design over "
              + ", ".join(f"`{k}`" for k in spec.keys) + f"; {spec.cases} cases x {len(spec.controllers)} controllers "
-             f"= {spec.cases * len(spec.controllers)} runs: {done} done, {pending} not run yet"
-             + (" (run the same command again to run them)" if pending else "") + ".",
+             f"= {spec.runs} runs: {done} done, {pending} not run yet"
+             + (f". **Partial: {done} of {spec.runs} runs**; every figure below is of the runs done only (run the "
+                "same command again, without --limit, to run the rest)" if pending else "") + ".",
              "", f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
              + (f" by `{command}`" if command else "") + f"; this invocation took {elapsed_s:.1f} s.", ""]
     lines += summary_lines(rows, spec, "##")

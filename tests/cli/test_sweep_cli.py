@@ -13,7 +13,8 @@ import pytest
 from hurex_mj.cli.sweep import with_sweep_schema
 from hurex_mj.core.fields import FieldError
 from hurex_mj.core.resources import scenario_dir
-from hurex_mj.experiments.sweep.spec import sweep_dir
+from hurex_mj.experiments.sweep.design import design_points
+from hurex_mj.experiments.sweep.spec import load_sweep, sweep_dir
 
 SPEC = """
 base = "nominal_sine"
@@ -71,7 +72,9 @@ def test_a_limited_short_sweep_runs_then_resumes(tmp_path: Path) -> None:
     assert again.returncode == 0, again.stderr
     assert "ran 2, reused 4" in again.stderr
     text = (out / "SWEEP.md").read_text(encoding="utf-8")
-    assert "3 cases x 2 controllers = 6 runs: 6 done" in text
+    cases = len(design_points(load_sweep("robustness")))  # the whole design: --limit runs a part of it
+    assert f"{cases} cases x 2 controllers = {2 * cases} runs: 6 done, {2 * cases - 6} not run yet" in text
+    assert f"Partial: 6 of {2 * cases} runs" in text
 
 
 def test_the_sweeps_readme_holds_the_generated_schema() -> None:

@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 from hurex_mj.analysis.sweep_report import SpecSummary, summary_lines
 from hurex_mj.core.files import write_text
 from hurex_mj.experiments.sweep.backends import LocalBackend
+from hurex_mj.experiments.sweep.design import design_points
 from hurex_mj.experiments.sweep.run import SweepResult, prepare, run_sweep
 from hurex_mj.experiments.sweep.spec import SweepSpec, load_sweep
 
@@ -43,10 +44,12 @@ def report_section(done: Sequence[tuple[SweepSpec, SweepResult]], out_dir: Path 
              "table, figures and worst runs in its folder."]
     for spec, result in done:
         folder = result.out_dir.relative_to(out_dir) if result.out_dir.is_relative_to(out_dir) else result.out_dir
+        summary = SpecSummary.of(spec, len(design_points(spec)))
+        partial = " (partial: the figures below are of the runs done only)" if len(result.rows) < summary.runs else ""
         lines += ["", f"### `{spec.name}`", "", spec.description, "",
-                  f"{len(result.rows)} of {result.runs} runs done ({result.failed} failed); details in "
+                  f"{len(result.rows)} of {summary.runs} runs done{partial} ({result.failed} failed); details in "
                   f"[{folder}/SWEEP.md]({folder}/SWEEP.md).", ""]
-        lines += summary_lines(result.rows, SpecSummary.of(spec, result.runs // max(1, len(spec.controllers))), "####")
+        lines += summary_lines(result.rows, summary, "####")
     return "\n".join(lines) + "\n"
 
 

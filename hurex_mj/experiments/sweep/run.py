@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 from hurex_mj.analysis import sweep_plots, sweep_report, sweep_table
 from hurex_mj.core.files import writable_folder, write_json
 from hurex_mj.experiments.sweep.backends import Backend, LocalBackend
-from hurex_mj.experiments.sweep.design import Case, build_cases
+from hurex_mj.experiments.sweep.design import Case, build_cases, design_points
 from hurex_mj.experiments.sweep.spec import SweepSpec
 from hurex_mj.experiments.sweep.task import Task
 from hurex_mj.experiments.worker_pool import WorkerDied
@@ -161,8 +161,8 @@ def finish(spec: SweepSpec, cases: Sequence[Case], out: Path, result: SweepResul
     result.elapsed_s = time.perf_counter() - tic
     data = {c.case_id: c.data for c in cases}
     result.files["report"] = sweep_report.write_report(
-        out, rows, spec=sweep_report.SpecSummary.of(spec, len(cases)), case_data=data, figures=result.files,
-        command=command, elapsed_s=result.elapsed_s, pending=result.runs - len(rows))
+        out, rows, spec=sweep_report.SpecSummary.of(spec, len(design_points(spec))), case_data=data,
+        figures=result.files, command=command, elapsed_s=result.elapsed_s)
     return result
 
 
