@@ -14,7 +14,7 @@ It prints three figures:
 
 | figure | what | target |
 |---|---|---|
-| air balance | per PMA, eq 8's law as ``tests/physics_checks/test_twin_physics.py::test_eq8_energy_balance`` checks it, ``gamma R T (m_in - m_out) = sum of d(P V) + (gamma - 1) * integral of P dV`` (trapezoid at every 1 ms step), the residual divided by ``gamma R T`` (kg of air) as a fraction of the air drawn, at a quarter, half, three quarters and the end | within 0.5 %, not growing |
+| air balance | per PMA, eq 8's law as ``tests/physics_checks/test_twin_physics.py::test_eq8_energy_balance`` checks it, ``gamma R T (m_in - m_out) = sum of d(P V) + (gamma - 1) * integral of P dV`` (trapezoid at every 1 ms step), the residual divided by ``gamma R T`` (kg of air) as a fraction of the air moved through the PMA's valve (the larger of the air drawn and the air exhausted; of :data:`BALANCE_FLOOR_KG` while both are less: a PMA that has moved no air yet has its absolute residual against that floor), at a quarter, half, three quarters and the end | within 0.5 %, not growing |
 | memory | resident set (``/proc/self/statm``) and Python heap (``tracemalloc``, traced from the start; ``trace_python = False`` skips it, about 5x faster) at 5 %, 50 % and 100 % of the run | no growth |
 | events | every detectable injected fault has an event inside its window; no event outside a window | none missed, none outside |
 
@@ -47,6 +47,10 @@ from hurex_mj.sim.scenario import Scenario, load_scenario
 #: Fractions of the run at which the air balance and the memory are read.
 BALANCE_AT = (0.25, 0.5, 0.75, 1.0)
 MEMORY_AT = (0.05, 0.5, 1.0)
+#: The least air a PMA's balance residual is a fraction of, kg: a PMA that has moved less
+#: through its valve (nothing yet, early in a short soak) is measured against this instead
+#: (chosen: 1 mg, far below what one fill of a PMA draws).
+BALANCE_FLOOR_KG = 1e-6
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,7 @@ class SoakResult:
     controller: str
     simulated_s: float
     wall_s: float
-    balance: tuple[tuple[float, float, float], ...]  # (time s, flexor, extensor) residual / air drawn
+    balance: tuple[tuple[float, float, float], ...]  # (time s, flexor, extensor) residual / air moved
     memory: tuple[tuple[float, int, int], ...]  # (time s, RSS bytes, tracemalloc bytes)
     faults: tuple[FaultRecord, ...]
     outside: tuple[dict, ...]  # events outside every fault window
@@ -98,7 +102,8 @@ class SoakResult:
                f"({self.simulated_s / self.wall_s:.0f}x real time), seed {self.settings.seed}, "
                f"{len(self.faults)} faults, {self.loads} disturbance loads"]
         for t, a, b in self.balance:
-            out.append(f"air balance at {t:7.1f} s: residual / air drawn {100 * a:+.4f} % (flexor), "
+            out.append(f"air balance at {t:7.1f} s: residual / air moved (at least {1e6 * BALANCE_FLOOR_KG:g} mg) "
+                       f"{100 * a:+.4f} % (flexor), "
                        f"{100 * b:+.4f} % (extensor)")
         for t, rss, heap in self.memory:
             traced = f"{heap / 2**20:.3f} MiB" if self.settings.trace_python else "not traced"
@@ -155,11 +160,14 @@ class AirBalance:
         self._before = after
 
     def relative_residuals(self) -> tuple[float, float]:
-        """Per PMA: (m_in - m_out - (sum d(PV) + (gamma - 1) int P dV) / (gamma R T)) / m_in."""
+        """Per PMA: (m_in - m_out - (sum d(PV) + (gamma - 1) int P dV) / (gamma R T)) / max(m_in,
+        m_out, :data:`BALANCE_FLOOR_KG`): the residual as a fraction of the air moved through the
+        valve (the integration's error grows with it, whichever way the air went: a PMA that only
+        exhausts has drawn nothing), or of the floor while less has moved."""
         twin, g = self.twin, self._gamma
         m_in, m_out = twin.air_used_per_pma, twin.air_exhausted_per_pma
         return tuple((float(m_in[k] - m_out[k]) - (self.d_pv[k] + (g - 1.0) * self.p_dv[k]) / (g * self._rt))
-                     / float(m_in[k]) for k in (0, 1))
+                     / max(float(m_in[k]), float(m_out[k]), BALANCE_FLOOR_KG) for k in (0, 1))
 
 
 def blended(ref: Any, s: float, length: float, held: float) -> Any:
@@ -342,4 +350,5 @@ class _Soak:
 
 
 __all__ = ["run_soak", "SoakResult", "FaultRecord", "AirBalance", "soak_scenario", "rss_bytes", "BALANCE_AT",
+           "BALANCE_FLOOR_KG",
            "MEMORY_AT"]

@@ -123,3 +123,41 @@ def test_the_command_prints_the_figures_and_writes_json_without_nan(tmp_path, ca
     with pytest.raises(SystemExit) as exit_info:
         run_command(["soak", "--duration", "0"])
     assert exit_info.value.code == 2 and "--duration" in capsys.readouterr().err
+
+
+def test_a_pma_that_has_drawn_no_air_has_a_finite_balance():
+    """Issue 24: the shortest soaks failed with ZeroDivisionError (a PMA that had drawn no air
+    yet). The residual is a fraction of the air moved through the valve either way, or of the
+    declared floor while less has moved (the law computed here as in the open-loop test)."""
+    from hurex_mj.bench.soak import BALANCE_FLOOR_KG
+
+    twin = hurex_mj.KneeTwin()
+    twin.reset(knee=0.0, pressures_bar=(1.0, 1.2))
+    balance = AirBalance(twin)
+    p_log, v_log = [twin.pressures_pa.copy()], [_volumes(twin)]
+    with twin.callbacks():
+        for duties in [(0.0, -0.6)] * 30:  # the flexor's valve stays shut, the extensor only exhausts
+            balance.before_tick()
+            for _ in range(10):
+                twin.step(duties, twin.params.timestep)
+                balance.after_step()
+                p_log.append(twin.pressures_pa.copy())
+                v_log.append(_volumes(twin))
+    m_in, m_out = twin.air_used_per_pma, twin.air_exhausted_per_pma
+    assert m_in[0] == 0.0 and m_out[0] == 0.0 and m_in[1] == 0.0 and m_out[1] > BALANCE_FLOOR_KG
+    p, v = np.array(p_log), np.array(v_log)
+    p_dv = np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v, axis=0), axis=0)
+    residual = m_in - m_out - (p[-1] * v[-1] - p[0] * v[0] + (GAMMA - 1.0) * p_dv) / (GAMMA * RT)
+    expected = residual / np.maximum(np.maximum(m_in, m_out), BALANCE_FLOOR_KG)
+    found = balance.relative_residuals()
+    assert np.all(np.isfinite(found)) and np.allclose(found, expected, rtol=1e-6, atol=1e-12)
+    assert found[0] == pytest.approx(residual[0] / BALANCE_FLOOR_KG)  # nothing moved: against the floor
+    assert abs(found[1]) < 0.005  # an exhaust-only PMA: against the air it exhausted, within 0.5 %
+
+
+@pytest.mark.parametrize("duration", [1.0, 2.0])
+def test_the_shortest_soaks_run_and_keep_the_balance(duration):
+    result = run_soak(SoakSettings(duration=duration, seed=0, trace_python=False))
+    assert result.simulated_s == pytest.approx(duration)
+    assert len(result.balance) == 4 and result.worst_balance < 0.005
+    assert "air balance at" in "\n".join(result.lines())
