@@ -47,7 +47,7 @@ from hurex_mj.physics.params import TwinParams, check_names
 from hurex_mj.plant.callbacks import KneeLoad, PneumaticCallbacks
 from hurex_mj.plant.errors import PhysicallyImpossibleState
 from hurex_mj.plant.hip import Constant, Trajectory
-from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE
+from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, U_PREDICTED_FOR, U_PREDICTED_PRESSURE
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native.callbacks import NativeCallbacks, choose_backend
 from hurex_mj.plant.parameters import parameter_words
@@ -271,8 +271,23 @@ class KneeTwin(TwinTruth):
     def measure_sample(self, truth: tuple) -> Measurement:
         """Sensor readings of `truth`, the :meth:`truth_sample` taken now (for a loop that
         needs both without computing the truth twice)."""
+        self._check_no_raw_step()
         self._check_integrity()
         return self._sensors.read(truth)
+
+    def _check_no_raw_step(self) -> None:
+        """Flag a raw step that the step count cannot see: a callback run without a step (an
+        ``mj_forward`` inside :meth:`callbacks`) counts its timestep ahead, so one raw
+        ``mj_step`` after it leaves the count even. Such a step left each PMA's pressure where it
+        was, not where the last act_dyn predicted for the timestep now reached: the check the
+        next step's control callback makes (``count_step``), made here before a reading."""
+        user, act = self.data.userdata, self.data.act
+        step = float(self._steps_since_reset())
+        for k, adr in enumerate(self.indices.pma_pressure):
+            if user[U_PREDICTED_FOR[k]] == step:
+                predicted = float(user[U_PREDICTED_PRESSURE[k]])
+                if abs(float(act[adr]) - predicted) > 1e-9 * abs(predicted):
+                    self._callbacks.step_missed = True  # reported by _check_integrity, also at the next step
 
     # ---- checks ----
     def _steps_since_reset(self) -> int:
