@@ -24,13 +24,22 @@ Its torque (N m, + = flexion, theta in rad with + = flexion, 0 = straight knee) 
 Every number is a stated assumption; scenarios set them explicitly. The model is frozen
 and stateless; its ``torque`` evaluates its record (:mod:`hurex_mj.plant.records`), the
 code the compiled callbacks run inside MuJoCo's step.
+
+:meth:`PatientKnee.cable_torque_needed` is the cable torque that holds the knee still
+against the patient and gravity; :func:`beyond_device` names a patient that needs more
+than the device can hold (the twin adds it to a PhysicallyImpossibleState, the scenario
+loader refuses such a patient on the reference's path before a run).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any, Iterable
 
 from hurex_mj.core.fields import Field, check_declared, declare
+from hurex_mj.physics.params import TwinParams
+from hurex_mj.physics.statics import cable_torque_limits
 from hurex_mj.plant import layout
 from hurex_mj.plant.disturbances import Spasticity, TorquePulse
 from hurex_mj.plant.records import RecordedLoad, own_record, patient_passive_torque
@@ -63,6 +72,11 @@ class PatientKnee(RecordedLoad):
         """Tissue torque without spasticity or pulses, N m."""
         return patient_passive_torque(own_record(self), 1, knee, knee_velocity)
 
+    def cable_torque_needed(self, plant: TwinParams, knee: float, hip: float) -> float:
+        """The cable torque that holds the knee still at `knee` rad (hip at `hip` rad) against
+        gravity and this patient's passive torque, N m (+ = flexion)."""
+        return plant.gravity_coefficient * math.sin(knee + hip) - self.passive_torque(knee, 0.0)
+
     def native_record(self) -> tuple[float, ...]:
         """This load's record (:mod:`hurex_mj.plant.records`), which ``torque`` evaluates."""
         spastic = self.spasticity
@@ -74,3 +88,24 @@ class PatientKnee(RecordedLoad):
         for pulse in self.pulses:
             record.extend(layout.pulse_record(pulse.start, pulse.duration, pulse.peak, pulse.shape))
         return tuple(record)
+
+
+def beyond_device(loads: Iterable[Any], plant: TwinParams, knee: float, hip: float) -> str:
+    """A sentence naming the first :class:`PatientKnee` of `loads` that needs more cable torque
+    at `knee` rad (taken inside the device's knee_limit) than the device can hold there with
+    a PMA at the supply pressure (:func:`~hurex_mj.physics.statics.cable_torque_limits`);
+    "" when none does or the state is not finite."""
+    if not (math.isfinite(knee) and math.isfinite(hip)):
+        return ""
+    angle = min(max(knee, -plant.knee_limit), plant.knee_limit)
+    low, high = cable_torque_limits(plant, angle)
+    for load in loads:
+        if isinstance(load, PatientKnee):
+            needed = load.cable_torque_needed(plant, angle, hip)
+            if not low <= needed <= high:
+                return (f"the patient knee load (PatientKnee stiffness = {load.stiffness:g} N m/rad, rest_angle = "
+                        f"{load.rest_angle:g} rad) with gravity needs {needed:.1f} N m from the cables at the knee "
+                        f"angle of {math.degrees(angle):.0f} deg, beyond the {low:.1f} to {high:.1f} N m the device "
+                        "can hold there (a PMA at the supply pressure): lower stiffness or move rest_angle")
+    return ""
+

@@ -51,6 +51,7 @@ from hurex_mj.plant.layout import FAULT_WORDS, HEADER_SIZE, U_PREDICTED_FOR, U_P
 from hurex_mj.plant.model import build_mjcf, no_callbacks
 from hurex_mj.plant.native.callbacks import NativeCallbacks, choose_backend
 from hurex_mj.plant.parameters import parameter_words
+from hurex_mj.plant.patient import beyond_device
 from hurex_mj.plant.physics import KneePhysics
 from hurex_mj.plant.sensors import Measurement, SensorSpec, SensorSuite
 from hurex_mj.plant.truth import TwinTruth
@@ -327,6 +328,8 @@ class KneeTwin(TwinTruth):
             self._raise_impossible(f"MuJoCo warnings {self._warnings()}")
 
     def _raise_impossible(self, what: str) -> None:
+        load = beyond_device(self._callbacks.knee_loads, self.params, self.knee, self.hip)
+        what = f"{what}; {load}" if load else what
         self._impossible = PhysicallyImpossibleState(f"at t = {self.time:.4f} s: {what}", time=self.time, reason=what)
         raise self._impossible
 

@@ -288,11 +288,10 @@ def _check_patient(plant: TwinParams, patient: PatientKnee, path: list[tuple[flo
     patient's passive knee torque with gravity needs more than the device can hold there
     with a PMA at the supply: no controller can keep such a knee on the path, and with
     the strongest patients it is pushed through the device's end stop."""
-    g = plant.gravity_coefficient
     for knee, hip in path:
         low, high = cable_torque_limits(plant, knee)
         patient_torque = patient.passive_torque(knee, 0.0)
-        needed = g * math.sin(knee + hip) - patient_torque
+        needed = patient.cable_torque_needed(plant, knee, hip)
         if not low <= needed <= high:
             raise ScenarioError(
                 f"patient: at the reference's knee angle of {math.degrees(knee):.0f} deg the patient's passive "
