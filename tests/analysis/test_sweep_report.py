@@ -91,3 +91,15 @@ def test_the_summary_counts_the_runs_the_supervisor_acted_in() -> None:
         "Safety supervisor events (runs in which it acted): PID 1 of 2 (first causes: `knee_soft_limit`); "
         "FF+PID 0 of 1.")
     assert _events_line([_row("case-00000", "pid", 0.2)], ["pid"]).startswith("Safety supervisor: off")
+
+
+def test_a_combination_without_a_run_at_every_value_of_the_axis_is_not_answered() -> None:
+    """A partial sweep (issue 24): only the smallest valve of a stride ran, and it failed the
+    threshold; the answer must not say that no valve works for that stride."""
+    a, s = "nominal.valve_area_max_m2", "reference.stride_period_s"
+    table = [_row("c0", "ff_pid", 5.0, **{a: 1.0, s: 1.1}),
+             *[_row(f"d{k}", "ff_pid", v, **{a: area, s: 16.0}) for k, (area, v) in enumerate([(1.0, 3.0), (2.0, 1.0)])]]
+    spec = {"axis": a, "controller": "ff_pid", "metric": "rmse_deg", "at_most": 2.0}
+    assert [(r[s], r["smallest"]) for r in answer(table, [a, s], spec)] == [(1.1, None), (16.0, 2.0)]
+    complete = answer(table, [a, s], {**spec, "values": (1.0, 2.0)})
+    assert [(r[s], r["smallest"]) for r in complete] == [(16.0, 2.0)]
