@@ -9,6 +9,7 @@ from pathlib import Path
 from hurex_mj.bench.soak import run_soak
 from hurex_mj.bench.soak_plan import SoakSettings
 from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
+from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.fields import declared
 from hurex_mj.core.files import writable_file, write_json
 
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def handle(args: argparse.Namespace) -> int:
     writable_file(args.json, "--json")  # before the minutes of running
     settings = SoakSettings(duration=args.duration, seed=args.seed, trace_python=not args.no_tracemalloc)
-    result = run_soak(settings)
+    result = run_soak(settings, progress=progress_bar("soak"))
     print("\n".join(result.lines()))
     write_json(args.json, {
         "settings": dataclasses.asdict(settings), "scenario": result.scenario, "controller": result.controller,

@@ -38,3 +38,11 @@ def test_the_benchmark_reports_each_case_done(monkeypatch) -> None:
     figures = speed.run_all(progress=told.append)
     assert told == [0.2, 0.4, 0.6, 0.8, 1.0]
     assert figures["lockstep"] == {"case": "lockstep"} and figures["settings"]["batch_runs"] == 64
+
+
+def test_soak_draws_its_progress(tmp_path, monkeypatch) -> None:
+    told: list[float] = []
+    monkeypatch.setattr("hurex_mj.cli.soak.progress_bar", lambda label: told.append)
+    assert cli.main(["soak", "--duration", "2", "--no-tracemalloc", "--json", str(tmp_path / "soak.json")]) \
+        == cli.EXIT_OK
+    assert told and told == sorted(told) and told[-1] == 1.0
