@@ -49,8 +49,9 @@ def _paper_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
                      f"{' / '.join(peak)} | {' / '.join(air)} |")
     targets = [t for t in evaluate_targets(records) if not t.benchmark]
     met = sum(1 for t in targets if t.passed)
+    decided = sum(1 for t in targets if t.passed is not None)
     missed = [t.target for t in targets if t.passed is False]
-    sentence = f"{met} of the {len(targets)} targets of the paper set are met (`REPORT.md` lists each)."
+    sentence = f"{met} of the {decided} targets of the paper set are met (`REPORT.md` lists each)."
     if missed:
         sentence += " Not met: " + "; ".join(missed) + "."
     return ["\n".join(lines), sentence]
@@ -97,7 +98,8 @@ def _where_not(runs: Sequence[Mapping[str, Any]], key: str) -> str:
     missed: dict[str, list[float]] = {}
     for r in runs:
         if verdicts(r["fault"])[key] is False:
-            missed.setdefault(r["fault"]["fault"], []).append(r["fault"].get("detection_ms") or math.nan)
+            detection = r["fault"].get("detection_ms")
+            missed.setdefault(r["fault"]["fault"], []).append(math.nan if detection is None else float(detection))
     parts = []
     for kind, times in missed.items():
         seen = sorted({f"{t:.0f}" for t in times if math.isfinite(t)}, key=float)

@@ -81,7 +81,8 @@ def _finite(rows: Sequence[dict[str, Any]], metric: str) -> list[dict[str, Any]]
 
 
 def _vs_axis(rows: Sequence[dict[str, Any]], keys: Sequence[str], key: str, metric: str, design: str,
-             controllers: Sequence[str], path: Path, target: float | None = None) -> Path:
+             controllers: Sequence[str], path: Path, target: float | None = None,
+             target_controllers: Sequence[str] = ()) -> Path:
     figure = Figure(figsize=(4.2 * len(controllers), 3.6), layout="constrained")
     # One y scale for the controllers' panels: they are compared side by side.
     axes = figure.subplots(1, len(controllers), squeeze=False, sharey=True)[0]
@@ -120,8 +121,9 @@ def _vs_axis(rows: Sequence[dict[str, Any]], keys: Sequence[str], key: str, metr
             ax.set_xscale("log")
         if len(y) and np.all(y > 0) and y.max() / max(y.min(), 1e-300) > 50.0:
             ax.set_yscale("log")
-        if target is not None:
+        if target is not None and name in target_controllers:
             ax.axhline(target, color="C3", ls="--", lw=1, label=f"target {target:g}")
+            ax.legend(fontsize=6)
         ax.set_title(controller_label(name))
         ax.set_xlabel(xlabel)
         ax.grid(True, alpha=0.3)
@@ -148,9 +150,9 @@ def _heatmap(rows: Sequence[dict[str, Any]], keys: Sequence[str], metric: str, c
         for (j, i), value in np.ndenumerate(grid):
             if math.isfinite(value):
                 ax.text(i, j, f"{value:.2g}", ha="center", va="center", fontsize=6, color="w")
-        ax.set_xticks(range(len(xs)), [f"{xfactor * v:.3g}" if isinstance(v, float) else str(v) for v in xs],
+        ax.set_xticks(range(len(xs)), [f"{xfactor * v:.3g}" if _order(v)[0] == 0 else str(v) for v in xs],
                       rotation=45, fontsize=7)
-        ax.set_yticks(range(len(ys)), [f"{yfactor * v:.3g}" if isinstance(v, float) else str(v) for v in ys],
+        ax.set_yticks(range(len(ys)), [f"{yfactor * v:.3g}" if _order(v)[0] == 0 else str(v) for v in ys],
                       fontsize=7)
         ax.set_xlabel(axis_label(first)[0])
         ax.set_ylabel(axis_label(second)[0])
@@ -183,11 +185,14 @@ def _distribution(rows: Sequence[dict[str, Any]], metric: str, controllers: Sequ
 
 
 def plot_sweep(rows: Sequence[dict[str, Any]], keys: Sequence[str], design: str, controllers: Sequence[str],
-               folder: Path, targets: Mapping[str, float] | None = None) -> dict[str, Path]:
+               folder: Path, targets: Mapping[str, float] | None = None,
+               target_controllers: Sequence[str] | None = None) -> dict[str, Path]:
     """Every figure of the module's table that the rows allow; returns name -> path.
-    `targets` (metric -> threshold, e.g. the study's 0.3 deg) are drawn as dashed lines."""
+    `targets` (metric -> threshold, e.g. the study's 0.3 deg) are drawn as dashed lines on
+    the panels of `target_controllers` (default: every controller's)."""
     files: dict[str, Path] = {}
     targets = dict(targets or {})
+    on = tuple(controllers if target_controllers is None else target_controllers)
     ok = [r for r in rows if r["status"] == "ok"]
     if not ok:
         return files
@@ -196,7 +201,8 @@ def plot_sweep(rows: Sequence[dict[str, Any]], keys: Sequence[str], design: str,
         for key in keys:
             if _numeric([r[key] for r in ok]) and key.rsplit(".", 1)[-1] not in NOT_PLOTTED:
                 name = f"{metric}_vs_{slug(key)}"
-                files[name] = _vs_axis(ok, keys, key, metric, design, controllers, folder / f"{name}.png", target)
+                files[name] = _vs_axis(ok, keys, key, metric, design, controllers, folder / f"{name}.png", target,
+                                       on)
         if design == "grid" and len(keys) == 2:
             files[f"heatmap_{metric}"] = _heatmap(ok, keys, metric, controllers, folder / f"heatmap_{metric}.png")
         if design != "grid":

@@ -9,7 +9,7 @@ are reset (the operator's reset) and the gait resumes through a blend (``reengag
 minimum jerk) from the knee angle where the safe state left it (at least ``resume_inside``
 inside the soft limits) to the gait reference:
 resumed at once, with the knee held tens of degrees off the reference, FF+PID's step
-response overshoots (README, known limitations) and drove the knee to its 86 deg stop.
+response overshoots (docs/limitations.md) and drove the knee to its 86 deg stop.
 It prints three figures:
 
 | figure | what | target |

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Callable
 
 from hurex_mj.cli.common import EXIT_OK, Command
 from hurex_mj.core.fields import InputError, MissingInput
@@ -39,7 +40,8 @@ def with_parameters(text: str) -> str:
     return with_generated(text, PARAMS_BEGIN, PARAMS_END, parameter_table())
 
 
-def _update(path: Path, rewrite) -> int:
+def update_generated_file(path: Path, rewrite: Callable[[str], str]) -> int:
+    """Rewrite the file `path` (which must exist) through `rewrite`, atomically; exit status 0."""
     if not path.is_file():
         raise MissingInput(f"--update: {path} is not a file")
     write_text(path, rewrite(path.read_text(encoding="utf-8")))
@@ -71,7 +73,7 @@ def add_params_arguments(parser: argparse.ArgumentParser) -> None:
 
 def params(args: argparse.Namespace) -> int:
     if args.update is not None:
-        return _update(args.update, with_parameters)
+        return update_generated_file(args.update, with_parameters)
     if args.scenario:
         scenario = load_scenario(args.scenario)
         print(f"plant of scenario {scenario.name} (controllers use the nominal model):\n")
@@ -88,7 +90,7 @@ def add_schema_arguments(parser: argparse.ArgumentParser) -> None:
 
 def schema(args: argparse.Namespace) -> int:
     if args.update is not None:
-        return _update(args.update, with_schema)
+        return update_generated_file(args.update, with_schema)
     print(schema_markdown())
     return EXIT_OK
 

@@ -257,7 +257,8 @@ def test_the_reports_target_count_depends_on_the_physics_only(tmp_path):
     count = heading[0].split(": ")[1].split()[0]
     physics = [t for t in evaluate_targets(records()) if not t.benchmark]
     assert count == f"{len(physics)}/{len(physics)}"
-    assert "FAIL" not in quiet[-3] and "FAIL" in busy[-1] and "controller tick" in busy[-1]
+    assert quiet[-1].startswith("| target |") and "controller tick" in quiet[-1] and "FAIL" not in quiet[-1]
+    assert "FAIL" in busy[-1] and "controller tick" in busy[-1]
 
 
 def _walking_log(lag: float, stride: float = 1.1, duration: float = 10.0, transient: float = 0.0) -> RunLog:

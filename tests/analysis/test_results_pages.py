@@ -59,10 +59,16 @@ def test_the_results_page_block_is_the_generated_kind() -> None:
     ({}, "metrics.json not found"),
     ({"metrics.json": "{not json"}, "does not hold a paper run"),
     ({"metrics.json": "{\"a\": 1}"}, "is not a list of run records"),
+    ({"metrics.json": "[{\"scenario\": \"nominal_sine\"}]"}, "each with its scenario and controller"),
+    ({"metrics.json": b"\xff\xfe not utf-8"}, "does not hold a paper run"),
+    ({"metrics.json": "[{\"scenario\": \"nominal_sine\", \"controller\": \"pid\"}]"}, "lacks a figure"),
 ])
 def test_a_folder_that_is_no_paper_run_is_refused_in_one_line(tmp_path, capsys, files, message) -> None:
     for name, text in files.items():
-        (tmp_path / name).write_text(text)
+        if isinstance(text, bytes):
+            (tmp_path / name).write_bytes(text)
+        else:
+            (tmp_path / name).write_text(text)
     assert cli.main(["results", "--from", str(tmp_path)]) == cli.EXIT_BAD_INPUT
     assert message in capsys.readouterr().err
 
@@ -94,11 +100,11 @@ def test_the_fault_table_counts_each_target_and_names_the_kinds_that_miss(tmp_pa
             "within_limits": True, "fault_reached": True}}
 
     records = [run("encoder_dropout", 10.0), run("encoder_freeze", 240.0), run("encoder_freeze", 260.0),
-               run("valve_stuck_open", 30.0, peak=6.2)]
+               run("valve_stuck_open", 0.0, peak=6.2)]
     text = fault_results_markdown(records, lambda record: "missing: log.npz" if "dropout" in record["scenario"]
                                   else "")
     assert "| sensor faults detected within 50 ms | 1/3 | `encoder_freeze` (2 run(s), 240-260 ms) |" in text
-    assert "| peak PMA pressure at most the ceiling | 3/4 | `valve_stuck_open` (1 run(s), 30 ms) |" in text
+    assert "| peak PMA pressure at most the ceiling | 3/4 | `valve_stuck_open` (1 run(s), 0 ms) |" in text
     assert "| 3/4 | `sine_encoder_dropout` / pid |" in text and "6.200 bar" in text
     assert "- `encoder_freeze`:" in text and "- `encoder_dropout`:" not in text
 

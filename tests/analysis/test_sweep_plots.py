@@ -43,12 +43,15 @@ def test_axis_labels_name_the_quantity_in_the_unit_users_speak() -> None:
 
 def test_a_grid_plot_sorts_its_legend_by_value_shares_y_and_draws_the_target(figures, tmp_path) -> None:
     keys = ("nominal.valve_area_max_m2", "reference.stride_period_s")
-    plot_sweep(grid_rows(), keys, "grid", ("ff_pid", "pid"), tmp_path, targets={"rmse_deg": 2.0})
+    plot_sweep(grid_rows(), keys, "grid", ("ff_pid", "pid"), tmp_path, targets={"rmse_deg": 2.0},
+               target_controllers=("ff_pid",))
     figure = figures["rmse_deg_vs_nominal_valve_area_max_m2.png"]
     left, right = figure.axes[:2]
     labels = [line.get_label() for line in left.get_lines()]
     assert labels == [f"stride period = {s:g} s" for s in STRIDES] + ["target 2"]
     assert left.get_xlabel() == "valve area max, mm$^2$" and left.get_ylabel() == "RMSE, deg"
+    assert [t.get_text() for t in left.get_legend().get_texts()][-1] == "target 2"  # in the legend too
+    assert not [line for line in right.get_lines() if line.get_label().startswith("target")]  # FF+PID's only
     assert left.get_ylim() == right.get_ylim()  # one y scale for both controllers
     assert min(left.get_lines()[0].get_xdata()) == pytest.approx(1.0)  # mm^2, not m^2
 

@@ -1,6 +1,6 @@
 """The soak benchmark's smoke test (60 simulated s) and its parts: the plan, the air balance, the re-engagement blend.
 
-The hour itself is ``hurex-mj soak`` (a benchmark, figures in the README); this checks the
+The hour itself is ``hurex-mj soak`` (a benchmark, figures in docs/faults.md, "Soak"); this checks the
 same three properties on a minute: eq 8's balance within 0.5 %, no growth of memory, and
 an event for every injected detectable fault and none outside a fault window.
 """

@@ -290,7 +290,7 @@ def test_fault_set_undetected_faults_are_the_declared_ones(fault_set):
 @pytest.mark.slow
 def test_the_fault_pages_results_are_this_fault_set(fault_set):
     """docs/faults.md's fault table is generated from this set's runs (issue 24): when a change
-    moves a figure, this fails until `make results` rewrites the README."""
+    moves a figure, this fails until `make results` rewrites the page."""
     from hurex_mj.analysis.fault_table import check_written
     from hurex_mj.analysis.results_pages import FAULTS_BEGIN, FAULTS_END, fault_results_markdown
 

@@ -157,9 +157,11 @@ def finish(spec: SweepSpec, cases: Sequence[Case], out: Path, result: SweepResul
     rows = result.rows = sweep_table.rows(records, spec.keys)
     result.failed = sum(1 for r in rows if r["status"] != "ok")
     result.files.update(sweep_table.write_table(rows, out))
+    # The answer's threshold is its controller's; the report's within_deg every controller's.
     target = {spec.answer.metric: spec.answer.at_most} if spec.answer else {"rmse_deg": spec.within_deg}
     result.files.update(sweep_plots.plot_sweep(rows, spec.keys, spec.design, spec.controllers, out / "plots",
-                                               targets=target))
+                                               targets=target,
+                                               target_controllers=(spec.answer.controller,) if spec.answer else None))
     result.elapsed_s = time.perf_counter() - tic
     data = {c.case_id: c.data for c in cases}
     result.files["report"] = sweep_report.write_report(
