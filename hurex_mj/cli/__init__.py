@@ -7,7 +7,15 @@ import os
 import sys
 from typing import Sequence
 
-from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EXIT_INTERRUPTED, EXIT_OK
+from hurex_mj.cli.common import (
+    AT_ONCE,
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_IMPOSSIBLE,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    signal_handlers,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -20,7 +28,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               "installed; install it (`pip install -e .`, or `make install`), or run from another folder",
               file=sys.stderr)
         return EXIT_FAILED
-    from hurex_mj.cli.app import run_command  # deferred until MUJOCO_GL is set (see above)
+    with signal_handlers(AT_ONCE):  # Ctrl-C while MuJoCo, numba, ... load: one line, exit 130, at once
+        from hurex_mj.cli.app import run_command  # deferred until MUJOCO_GL is set (see above)
 
     return run_command(sys.argv[1:] if argv is None else argv)
 

@@ -19,7 +19,10 @@ Exit status: 0 success; 2 bad input (scenario file, option value: any
 key and the allowed range; 3 a physically impossible state (the message names the
 scenario, the controller and the time); 1 other failures (e.g. `paper --video` where no
 OpenGL context can be made, reported before any run) and internal errors (a bug: the
-traceback is printed); 130 interrupted (Ctrl-C). A new
+traceback is printed); 130 interrupted (Ctrl-C, also while the modules load); 143 terminated
+(SIGTERM, which takes Ctrl-C's path: the results written before are kept, temporary files
+removed); 141 the reader of the output went away (``hurex-mj scenarios | head -1``: quiet, as
+a Unix tool stopped by SIGPIPE). A new
 subcommand is a module with a ``Command`` registered in :data:`COMMANDS`.
 """
 
@@ -35,15 +38,21 @@ from typing import Sequence
 from hurex_mj.cli import bench, demo, drive, identify, info, paper, run, serve, soak, video, wire
 from hurex_mj.cli import sweep as sweep_cli
 from hurex_mj.cli.common import (
+    AS_EXCEPTIONS,
     EXIT_BAD_INPUT,
     EXIT_FAILED,
     EXIT_IMPOSSIBLE,
     EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
     PROG,
     Command,
     CommandFailed,
     Parser,
+    Terminated,
     one_line,
+    quiet_broken_pipe,
+    reader_gone,
+    signal_handlers,
 )
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
@@ -82,8 +91,30 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def run_command(argv: Sequence[str]) -> int:
-    """Parse `argv` and run its subcommand; returns the exit status."""
-    argv = list(argv)
+    """Parse `argv` and run its subcommand; returns the exit status.
+
+    Ctrl-C and SIGTERM raise (KeyboardInterrupt, :class:`~hurex_mj.cli.common.Terminated`)
+    so that every command leaves its files as an interruption does; a reader of the output
+    that went away (``| head``) ends the command quietly, as a Unix tool stopped by SIGPIPE.
+    """
+    with signal_handlers(AS_EXCEPTIONS):
+        try:
+            status = _dispatch(list(argv))
+            sys.stdout.flush()  # here, not at exit: a reader gone away is reported below, not ignored
+        except BrokenPipeError:
+            if not reader_gone():  # a socket's or a child's pipe: a defect, with its traceback
+                return _internal_error()
+            return quiet_broken_pipe()
+        except Terminated:
+            print(f"{PROG}: terminated (SIGTERM); the results written before are kept", file=sys.stderr)
+            return EXIT_TERMINATED
+        except KeyboardInterrupt:
+            print(f"{PROG}: interrupted; the results written before are kept", file=sys.stderr)
+            return EXIT_INTERRUPTED
+    return status
+
+
+def _dispatch(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     args.argv = argv
     tic = time.perf_counter()
@@ -100,14 +131,18 @@ def run_command(argv: Sequence[str]) -> int:
     except CommandFailed as exc:
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the results written before are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as exc:  # a defect of hurex-mj, not of the input: say so, with the traceback
-        traceback.print_exc(file=sys.stderr)
-        print(f"{PROG}: internal error ({type(exc).__name__}: {one_line(exc)}); this is a bug, please report it "
-              "with the traceback above", file=sys.stderr)
-        return EXIT_FAILED
+    except BrokenPipeError:
+        raise  # the output's reader went away (or a defect): decided in run_command
+    except Exception:  # a defect of hurex-mj, not of the input: say so, with the traceback
+        return _internal_error()
     if args.command in ("run", "paper", "sweep"):
         print(f"{PROG} {args.command}: {time.perf_counter() - tic:.1f} s", file=sys.stderr)
     return status
+
+
+def _internal_error() -> int:
+    exc = sys.exc_info()[1]
+    traceback.print_exc(file=sys.stderr)
+    print(f"{PROG}: internal error ({type(exc).__name__}: {one_line(exc)}); this is a bug, please report it "
+          "with the traceback above", file=sys.stderr)
+    return EXIT_FAILED

@@ -3,15 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import select
+import signal
+import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from hurex_mj.core.fields import Field, FieldError, Spec
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_IMPOSSIBLE = 0, 1, 2, 3
 #: 128 + SIGINT, as a shell reports a command stopped by Ctrl-C.
 EXIT_INTERRUPTED = 130
+#: 128 + SIGTERM, as a shell reports a command stopped by ``kill``.
+EXIT_TERMINATED = 143
+#: 128 + SIGPIPE, as a shell reports a writer whose reader went away (``hurex-mj scenarios | head -1``).
+EXIT_BROKEN_PIPE = 141
 PROG = "hurex-mj"
 
 
@@ -33,6 +43,82 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse's hook
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill PID``) as an interruption: a KeyboardInterrupt, so it takes Ctrl-C's
+    path everywhere (every ``except KeyboardInterrupt`` and ``finally`` cleans up as for
+    Ctrl-C: partial files kept or removed, workers stopped), and exit status 143."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
+def _quit_at_once(signum: int, frame: Any) -> None:
+    """Ctrl-C or SIGTERM while the command's modules load: nothing is written yet, so the
+    process ends here, one line. Raising instead would surface inside whatever C call the
+    import is in (e.g. ``ctypes.ArgumentError: argument 2: KeyboardInterrupt``)."""
+    what, status = (("interrupted", EXIT_INTERRUPTED) if signum == signal.SIGINT
+                    else ("terminated", EXIT_TERMINATED))
+    os.write(2, f"{PROG}: {what} while starting; nothing was written\n".encode())
+    os._exit(status)
+
+
+#: Ctrl-C and SIGTERM while a command runs: exceptions, so the command cleans up on its way out.
+AS_EXCEPTIONS = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: _raise_terminated}
+#: Ctrl-C and SIGTERM while the command's modules load: the process ends at once.
+AT_ONCE = {signal.SIGINT: _quit_at_once, signal.SIGTERM: _quit_at_once}
+
+
+@contextlib.contextmanager
+def signal_handlers(handlers: dict[int, Callable]) -> Iterator[None]:
+    """Install `handlers` for the block and restore the previous ones after it. A signal
+    the process was started ignoring (``nohup``, a background job's SIGINT) stays ignored;
+    outside the main thread (where Python cannot set handlers) nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    try:
+        for number, handler in handlers.items():
+            if signal.getsignal(number) is not signal.SIG_IGN:
+                previous[number] = signal.signal(number, handler)
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def reader_gone() -> bool:
+    """Whether standard output (or error) is a pipe whose reader has gone (``| head``): the
+    pipe reports an error to poll(2) (where there is no poll, a flush of what is left fails)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if hasattr(select, "poll"):
+                poller = select.poll()
+                poller.register(stream.fileno(), select.POLLOUT)
+                if any(events & select.POLLERR for _, events in poller.poll(0)):
+                    return True
+            else:
+                stream.flush()
+        except BrokenPipeError:
+            return True
+        except (OSError, ValueError, AttributeError):  # closed or replaced (no file descriptor): not a pipe
+            continue
+    return False
+
+
+def quiet_broken_pipe() -> int:
+    """After the reader of the output went away: point standard output and error at
+    /dev/null (the Python documentation's recipe for SIGPIPE, so the interpreter's final
+    flush raises nothing) and return the exit status of a writer stopped by SIGPIPE."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(devnull, stream.fileno())
+    os.close(devnull)
+    return EXIT_BROKEN_PIPE
 
 
 def output_path(text: str) -> Path:
@@ -67,5 +153,6 @@ def field_type(spec: Spec, what: str = "a number") -> Callable[[str], Any]:
     return parse
 
 
-__all__ = ["Parser", "output_path", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED", "PROG", "CommandFailed", "Command",
-           "one_line", "field_type"]
+__all__ = ["Parser", "output_path", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_IMPOSSIBLE", "EXIT_INTERRUPTED",
+           "EXIT_TERMINATED", "EXIT_BROKEN_PIPE", "PROG", "CommandFailed", "Command", "Terminated", "AS_EXCEPTIONS",
+           "AT_ONCE", "signal_handlers", "reader_gone", "quiet_broken_pipe", "one_line", "field_type"]
