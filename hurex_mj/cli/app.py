@@ -16,8 +16,9 @@
 
 Exit status: 0 success; 2 bad input (scenario file, option value: any
 :class:`~hurex_mj.core.fields.InputError`), with a one-line message naming the file, the
-key and the allowed range; 3 a physically impossible state (the message names the
-scenario, the controller and the time); 1 other failures (e.g. `paper --video` where no
+key and the allowed range; 3 a failed run: a physically impossible state, or a run without
+the supervisor whose controller raised or answered non-finite duties (the message names the
+scenario, the controller and the time; the run up to then is kept in ``<controller>.partial``); 1 other failures (e.g. `paper --video` where no
 OpenGL context can be made, reported before any run) and internal errors (a bug: the
 traceback is printed); 130 interrupted (Ctrl-C, also while the modules load); 143 terminated
 (SIGTERM, which takes Ctrl-C's path: the results written before are kept, temporary files
@@ -56,6 +57,7 @@ from hurex_mj.cli.common import (
 )
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.sim.runner import RunFailed
 
 COMMANDS: dict[str, Command] = {
     "run": run.COMMAND,
@@ -124,6 +126,9 @@ def _dispatch(argv: list[str]) -> int:
             status = COMMANDS[args.command].handler(args)
     except PhysicallyImpossibleState as exc:
         print(f"{PROG}: physically impossible state: {exc}", file=sys.stderr)
+        return EXIT_IMPOSSIBLE
+    except RunFailed as exc:  # a run without the supervisor whose controller failed: a failed run
+        print(f"{PROG}: run failed: {one_line(exc)}", file=sys.stderr)
         return EXIT_IMPOSSIBLE
     except InputError as exc:  # the user's input (a bad value, a missing file): one line
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)

@@ -3,7 +3,7 @@
 ``hurex-mj video SCENARIO [--controller NAME] [--out FILE] [--fps 30] [--camera NAME]
 [--size WxH] [--duration S] [--quality fast|high]``; ``--benchmark`` measures the
 rendering speed. Exit status as ``hurex-mj``: 0 written, 2 bad input, 3 a physically
-impossible state (the video up to it is kept), 1 no OpenGL context.
+impossible state or a failed run (the video up to it is kept), 1 no OpenGL context.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from hurex_mj.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_IMPOSSIBLE, EX
 from hurex_mj.cli.progress import progress_bar
 from hurex_mj.core.fields import InputError
 from hurex_mj.plant.twin import PhysicallyImpossibleState
+from hurex_mj.sim.runner import RunFailed
 from hurex_mj.sim.schema import DURATION
 from hurex_mj.video.options import (
     DEFAULT_CAMERA,
@@ -90,7 +91,7 @@ def handle(args: argparse.Namespace) -> int:
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except PhysicallyImpossibleState as exc:
+    except (PhysicallyImpossibleState, RunFailed) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_IMPOSSIBLE
     print(info.summary())

@@ -59,7 +59,7 @@ class PaperResult:
 
     @property
     def exit_code(self) -> int:
-        if any(f["physically_impossible"] for f in self.failures):
+        if any(f["physically_impossible"] or f.get("failed_run") for f in self.failures):
             return 3
         return 1 if self.failures else 0
 

@@ -12,7 +12,9 @@ its log gives the metrics and the figures (the frames are the states the metrics
 A run is written into ``<controller>.partial/`` and swapped into place when complete, so
 the run's folder is the old one or the complete new one. A run that hits a physically
 impossible state keeps the video up to that moment as
-``<controller>.partial/video_partial.mp4``.
+``<controller>.partial/video_partial.mp4``; a run without the supervisor whose controller
+fails (:class:`hurex_mj.sim.runner.RunFailed`) keeps its log up to the failure there
+(``log.npz``, ``log.csv``) and the video so far.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from hurex_mj.physics.params import TwinParams
 from hurex_mj.plant.model import compile_model
 from hurex_mj.plant.twin import PhysicallyImpossibleState
 from hurex_mj.sim.build import run_scenario
+from hurex_mj.sim.runner import RunFailed
 from hurex_mj.sim.scenario import load_scenario
 
 #: Video defaults of ``hurex-mj paper --video`` (small and slow enough to render quickly).
@@ -110,7 +113,9 @@ def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duratio
     folder, and the metrics and figures come from that run's log. `set_name` ("paper" or
     "extended"; default from the scenario's tags) is recorded as `set`.
     `backend` overrides the scenario's ``[run] backend``.
-    Raises the run's error (ScenarioError, PhysicallyImpossibleState, ...) unchanged.
+    Raises the run's error (ScenarioError, PhysicallyImpossibleState, ...) unchanged, but a
+    :class:`~hurex_mj.sim.runner.RunFailed`, whose log is written to ``<controller>.partial/``
+    and which is re-raised naming the scenario, the controller and that folder.
     """
     out_dir = Path(out_dir)
     scenario = load_scenario(scenario_spec)
@@ -124,6 +129,11 @@ def execute(scenario_spec: str, controller: str, out_dir: Path | str, *, duratio
     try:
         record = _measure_and_write(scenario, controller, out_dir, folder, staging, duration, figures, progress,
                                     video, set_name)
+    except RunFailed as exc:  # a failed run: what it simulated is kept beside the old result
+        if exc.log is not None:
+            atomic_write(staging / "log.npz", exc.log.save_npz)
+            atomic_write(staging / "log.csv", exc.log.save_csv)
+        raise exc.during(scenario.name, controller).kept(str(staging) if any(staging.iterdir()) else None) from exc
     except BaseException:
         if not any(staging.iterdir()):
             staging.rmdir()
@@ -183,6 +193,7 @@ def run_job(job: Job) -> dict[str, Any]:
         return {"error": {"scenario": job.name, "controller": job.controller, "set": job.set_name,
                           "type": type(exc).__name__, "message": str(exc),
                           "physically_impossible": isinstance(exc, PhysicallyImpossibleState),
+                          "failed_run": isinstance(exc, (PhysicallyImpossibleState, RunFailed)),
                           "wall_s": time.perf_counter() - tic, "traceback": traceback.format_exc()}}
 
 

@@ -11,6 +11,8 @@ the environments, the soak).
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 import time as wallclock
 from typing import Callable, Protocol
 
@@ -25,6 +27,58 @@ from hurex_mj.plant.valves import clip_duty
 from hurex_mj.sim.faulty import FaultyController
 from hurex_mj.sim.runlog import RunLog
 from hurex_mj.sim.supervisor import Supervisor
+
+
+class RunFailed(RuntimeError):
+    """A run without the safety supervisor (``[safety] enabled = false``) that cannot go on:
+    its controller raised, or answered something that is not two finite duties. (With a
+    supervisor the watchdog turns either into an event and a safe state.) Not the user's bad
+    input (the run's controller supplied the value) and not a defect of hurex-mj: a failed
+    run, as a physically impossible state is.
+
+    ``time`` is the simulated time (s); ``log`` the RunLog up to the failure (its last row
+    the state then; None for a loop that keeps no log); ``scenario``, ``controller`` and
+    ``kept_in`` (where the partial output was written) are set by the caller that knows them.
+    """
+
+    def __init__(self, reason: str, *, time: float, log: RunLog | None = None, scenario: str | None = None,
+                 controller: str | None = None, kept_in: str | None = None) -> None:
+        message = reason
+        if scenario is not None:
+            message = f"scenario {scenario!r}, controller {controller!r}, t = {time:.3f} s: {message}"
+        else:
+            message = f"t = {time:.3f} s: {message}"
+        if kept_in is not None:
+            message += f" (the run up to then is in {kept_in})"
+        super().__init__(message)
+        self.reason, self.time, self.log = reason, time, log
+        self.scenario, self.controller, self.kept_in = scenario, controller, kept_in
+
+    def _with(self, **changes) -> "RunFailed":
+        fields = {"time": self.time, "log": self.log, "scenario": self.scenario, "controller": self.controller,
+                  "kept_in": self.kept_in, **changes}
+        return RunFailed(self.reason, **fields)
+
+    def during(self, scenario: str, controller: str) -> "RunFailed":
+        """The same failure, named with the scenario and the controller."""
+        return self._with(scenario=scenario, controller=controller)
+
+    def kept(self, where: str | None) -> "RunFailed":
+        """The same failure, saying where the run up to it was written (None: nowhere)."""
+        return self._with(kept_in=where)
+
+
+#: Why a run without a supervisor stops on a failing controller (the end of RunFailed's reason).
+_BARE = "and no safety supervisor stands between it and the valves ([safety] enabled = false)"
+
+
+def _two_finite_duties(answer) -> bool:
+    try:
+        first, second = answer
+    except (TypeError, ValueError):
+        return False
+    return all(type(u) is float or isinstance(u, numbers.Real) and not isinstance(u, bool)
+               for u in (first, second)) and math.isfinite(first) and math.isfinite(second)
 
 
 class Reference(Protocol):
@@ -161,20 +215,33 @@ class ClosedLoop:
     # ---- the tick ----
     def decide(self) -> tuple | None:
         """Controller mode: ask the controller and :meth:`act` on its answer; returns the duties
-        to hold for the next sample time (None after the last tick, whose state it logs)."""
+        to hold for the next sample time (None after the last tick, whose state it logs).
+        Without a supervisor, a controller that raises or answers anything but two finite
+        duties ends the run: :class:`RunFailed`, with the log up to this tick."""
         if self._tick == self.n_ticks:
             self.finish()
             return None
         t, measurement, controller = self._truth[0], self._measurement, self.controller
         tic = wallclock.perf_counter()
-        if self.supervisor is None:  # nothing to hand an exception to: it ends the run
-            answer = controller.step(t, measurement, self.reference_sample)
+        if self.supervisor is None:  # nothing to hand a failure to: it ends the run, a failed run
+            try:
+                answer = controller.step(t, measurement, self.reference_sample)
+            except Exception as exc:  # noqa: BLE001 - the controller's failure, not hurex-mj's
+                raise self._failed(f"the controller raised {type(exc).__name__}: "
+                                   f"{' '.join(str(exc).split())}, {_BARE}") from exc
+            if answer is not None and not _two_finite_duties(answer):  # None: a missed tick, the valves hold
+                raise self._failed(f"the controller answered valves = {answer!r}, not two finite duties, {_BARE}")
         else:
             try:
                 answer = controller.step(t, measurement, self.reference_sample)
             except Exception as exc:  # noqa: BLE001 - the watchdog's to handle: an event and a safe state
                 answer = exc
         return self._apply(answer, getattr(controller, "latency", 0.0), tic)
+
+    def _failed(self, reason: str) -> RunFailed:
+        """The run stops on this tick's failing answer: the state now is the log's last row."""
+        self.finish()
+        return RunFailed(reason, time=self.time, log=self.run_log() if self._log is not None else None)
 
     def act(self, answer, latency: float = 0.0) -> tuple[float, float]:
         """This tick's duties for the valves given `answer`, what the controller would have

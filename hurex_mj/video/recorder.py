@@ -307,8 +307,9 @@ def record_scenario(scenario: Scenario | str | Path, controller_name: str | None
     path) with one controller (None: its first), as :func:`hurex_mj.sim.build.run_scenario`
     runs it; `options` go to :func:`record_run` (fps, camera, size, quality, ...).
 
-    `out_path` defaults to ``<scenario>_<controller>.mp4``. A PhysicallyImpossibleState is
-    re-raised with the scenario, the controller and the time (the video up to it is kept).
+    `out_path` defaults to ``<scenario>_<controller>.mp4``. A PhysicallyImpossibleState or a
+    failed run (:class:`hurex_mj.sim.runner.RunFailed`) is re-raised with the scenario, the
+    controller and the time (the video up to it is kept).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -329,6 +330,8 @@ def record_scenario(scenario: Scenario | str | Path, controller_name: str | None
         kept = _keep_partial(tmp, out)
         if isinstance(exc, PhysicallyImpossibleState):
             raise exc.during(scenario.name, name, setup.twin.time).kept(str(kept) if kept else None) from exc
+        if isinstance(exc, runner.RunFailed):
+            raise exc.during(scenario.name, name).kept(str(kept) if kept else None) from exc
         raise
     final = out.with_suffix(info.path.suffix)  # a GIF fallback keeps its own extension
     os.chmod(info.path, file_mode())
