@@ -12,7 +12,7 @@ from hurex_mj.cli.common import EXIT_OK, Command, field_type, output_path
 from hurex_mj.cli.progress import progress_bar
 from hurex_mj.controllers import CONTROLLERS
 from hurex_mj.core.fields import Choice
-from hurex_mj.core.files import writable_folder
+from hurex_mj.core.files import refuse_links, writable_folder
 from hurex_mj.experiments.runs import execute
 from hurex_mj.plant.layout import BACKENDS
 from hurex_mj.sim.runlog import RunLog
@@ -38,7 +38,7 @@ def handle(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     writable_folder(args.out, "--out")  # before anything runs
     controllers = [args.controller] if args.controller else list(scenario.run.controllers)
-    comparison = args.out / scenario.name / "comparison.png"
+    comparison = refuse_links(args.out, args.out / scenario.name / "comparison.png")
     if comparison.exists():  # it compares runs about to be replaced: it says so until a new one is made
         comparison.replace(comparison.with_name("comparison_stale.png"))
     records = []

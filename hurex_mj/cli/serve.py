@@ -11,12 +11,13 @@ from pathlib import Path
 from typing import Callable
 
 from hurex_mj.bridge.endpoint import NoClient
-from hurex_mj.bridge.serve import ClientLost, serve
+from hurex_mj.bridge.serve import FOLDER, ClientLost, serve
 from hurex_mj.bridge.settings import BridgeSettings
 from hurex_mj.cli.common import EXIT_OK, PROG, Command, CommandFailed, field_type, output_path
 from hurex_mj.controllers import CONTROLLERS
 from hurex_mj.core.fields import Choice, Text, declared
 from hurex_mj.core.files import writable_folder
+from hurex_mj.experiments.runs import run_folder
 from hurex_mj.sim.scenario import load_scenario
 from hurex_mj.sim.schema import DURATION
 
@@ -72,6 +73,7 @@ def handle(args: argparse.Namespace) -> int:
     settings = BridgeSettings(**given, allow_remote=args.allow_remote)
     controller = args.controller or scenario.run.controllers[0]
     writable_folder(args.out, "--out")
+    run_folder(args.out, scenario.name, FOLDER)  # reached through no link: checked before the client comes
 
     def ready(host: str, port: int) -> None:
         if not settings.loopback:

@@ -72,10 +72,38 @@ def write_json(path: Path | str, value: Any) -> Path:
 PARTIAL = ".partial"
 
 
+def refuse_links(root: Path | str, path: Path | str) -> Path:
+    """`path`, a place inside the output folder `root`, checked to pass through no symbolic
+    link below `root` (`root` itself may be one: the user chose it); an InputError naming
+    the link otherwise. A result replaces and deletes what is under its folder: through a
+    link those would be another folder's files."""
+    root, path = Path(root), Path(path)
+    current = root
+    for part in path.relative_to(root).parts:
+        current = current / part
+        if current.is_symlink():
+            raise InputError(f"{current} is a symbolic link (to {os.readlink(current)}) inside the output folder "
+                             f"{root}: hurex-mj does not write through links there (it would replace or delete "
+                             "files elsewhere); remove the link, or choose another --out")
+        if not current.exists():  # nothing deeper exists yet: hurex-mj makes it, as real folders
+            break
+    return path
+
+
+def _refuse_link(path: Path) -> None:
+    if path.is_symlink():
+        raise InputError(f"{path} is a symbolic link (to {os.readlink(path)}): hurex-mj does not write a result "
+                         "through a link (it would replace or delete files elsewhere); remove the link")
+
+
 def staging_folder(final: Path) -> Path:
     """An empty folder ``<final>.partial`` beside `final`, for a result being written; a
-    leftover of an interrupted earlier attempt is removed first."""
+    leftover of an interrupted earlier attempt is removed first. `final` or its staging
+    name being a symbolic link is an InputError naming it (the result is written through
+    no link: :func:`refuse_links`)."""
     staging = final.with_name(final.name + PARTIAL)
+    _refuse_link(final)
+    _refuse_link(staging)
     if staging.exists():
         shutil.rmtree(staging)
     staging.mkdir(parents=True)

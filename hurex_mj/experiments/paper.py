@@ -34,7 +34,7 @@ from hurex_mj.analysis.targets import PAPER_CONTROLLERS
 from hurex_mj.core.fields import InputError
 from hurex_mj.core.files import writable_folder, write_json
 from hurex_mj.experiments import gain_study
-from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_job
+from hurex_mj.experiments.runs import Job, VideoSettings, check_video, run_folder, run_job
 from hurex_mj.experiments.sets import select_scenarios
 from hurex_mj.experiments.worker_pool import as_finished, check_workers
 from hurex_mj.sim.scenario import load_scenario
@@ -144,6 +144,9 @@ def run_paper(out_dir: Path | str, *, duration: float | None = None, workers: in
     if video is not None:
         check_video(video)
     writable_folder(out_dir, "out")  # after every check of the input, before anything runs
+    for scenario in loaded:  # a run's folder is reached through no link (it would replace files elsewhere)
+        for controller in controllers:
+            run_folder(out_dir, scenario.name, controller)
     jobs = paper_jobs(loaded, controllers, out_dir, duration, figures, set_names, video, backend)
     earlier = earlier_records(out_dir / "metrics.json", stream)
     result = PaperResult(out_dir, sets=set_names, video=video)

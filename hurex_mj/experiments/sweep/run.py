@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from hurex_mj.analysis import sweep_plots, sweep_report, sweep_table
-from hurex_mj.core.files import writable_folder, write_json
+from hurex_mj.core.files import refuse_links, writable_folder, write_json
 from hurex_mj.experiments.sweep.backends import Backend, LocalBackend
 from hurex_mj.experiments.sweep.design import Case, build_cases
 from hurex_mj.experiments.sweep.spec import SweepSpec
@@ -106,7 +106,10 @@ def prepare(spec: SweepSpec, out_dir: Path | str, *, duration: float | None = No
     table extra, the output folder."""
     cases = build_cases(spec, duration, limit)
     sweep_table.require_pyarrow()
-    return cases, writable_folder(out_dir, "--out")
+    out = writable_folder(out_dir, "--out")
+    for folder in ("cases", "plots", "worst"):  # the sweep writes and replaces files there: never through a link
+        refuse_links(out, out / folder)
+    return cases, out
 
 
 def run_sweep(spec: SweepSpec, out_dir: Path | str, *, backend: Backend | None = None, duration: float | None = None,
