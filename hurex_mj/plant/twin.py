@@ -33,6 +33,8 @@ from __future__ import annotations
 import contextlib
 import math
 import numbers
+import signal
+import threading
 from collections.abc import Mapping
 from collections.abc import Set as AbstractSet
 from typing import Any, Iterator, Sequence
@@ -60,6 +62,9 @@ from hurex_mj.plant.valves import ProportionalValves, ValveBank, clip_duty
 DEFAULT_PRESSURE_BAR = 2.0
 #: Contraction bounds of the DMSP-40 (Festo datasheet: max 25 % of the rest length), m.
 CONTRACTION_BOUNDS_M = (0.0, MAX_CONTRACTION_M)
+#: Most physics steps taken in one MuJoCo call by a long step(): Python's signal handlers
+#: (Ctrl-C) run only between calls, so this bounds how long an interruption waits.
+CHUNK_STEPS = 1000
 
 
 class KneeTwin(TwinTruth):
@@ -225,16 +230,23 @@ class KneeTwin(TwinTruth):
     def _advance(self, n: int, unrecorded_done: bool = False) -> None:
         """n physics steps; delayed sensor channels get the truth of the last steps they can read.
 
-        With `unrecorded_done`, the steps before those were already taken (by a batch).
+        With `unrecorded_done`, the steps before those were already taken (by a batch). A long
+        step goes in chunks of :data:`CHUNK_STEPS` (the same mj_step sequence) with Ctrl-C and
+        SIGTERM held to the chunk boundaries: an interruption stops it at the first boundary,
+        the twin whole there (checked, the delayed channels' history recorded), and is raised.
         """
-        model, data = self.model, self.data
         try:
-            recorded = min(n, self._recorded_steps)
-            if n > recorded and not unrecorded_done:
-                mujoco.mj_step(model, data, nstep=n - recorded)
-            for _ in range(recorded):
-                mujoco.mj_step(model, data)
-                self._sensors.record(self.truth_sample())
+            if unrecorded_done:
+                self._record_steps(min(n, self._recorded_steps))
+            elif n <= CHUNK_STEPS:
+                self._chunk(n)
+            else:
+                with _signals_held_to_boundaries() as caught:
+                    for done in range(0, n, CHUNK_STEPS):
+                        self._chunk(min(CHUNK_STEPS, n - done))
+                        if caught:  # raised as the block ends
+                            self._stopped_at_boundary()
+                            break
         except Exception:
             # A callback raised mid-step (e.g. a knee load): keep the step counter
             # consistent with the time so the twin stays usable after the error.
@@ -242,6 +254,25 @@ class KneeTwin(TwinTruth):
             self._callbacks.restart_step_count(self._time_at_reset, self._steps_since_reset())
             self._callbacks.step_missed = missed
             raise
+
+    def _chunk(self, n: int) -> None:
+        """n physics steps in one call but the last ones, whose truth the delayed channels record."""
+        recorded = min(n, self._recorded_steps)
+        if n > recorded:
+            mujoco.mj_step(self.model, self.data, nstep=n - recorded)
+        self._record_steps(recorded)
+
+    def _record_steps(self, n: int) -> None:
+        model, data = self.model, self.data
+        for _ in range(n):
+            mujoco.mj_step(model, data)
+            self._sensors.record(self.truth_sample())
+
+    def _stopped_at_boundary(self) -> None:
+        """A long step interrupted at a chunk boundary: the checks of a finished step. A state
+        error found is kept (the next step() reports it); the interruption is what is raised."""
+        with contextlib.suppress(PhysicallyImpossibleState):
+            self._finish_step()
 
     def set_fault_words(self, words: dict[str, float]) -> None:
         """Write plant-fault words both callback backends read, by name (the names of
@@ -318,6 +349,30 @@ class KneeTwin(TwinTruth):
     def _warnings(self) -> dict[str, int]:
         numbers = self.data.warning.number
         return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n}
+
+
+@contextlib.contextmanager
+def _signals_held_to_boundaries() -> Iterator[list[int]]:
+    """SIGINT and SIGTERM, where Python handles them, only noted during the block (in the
+    list yielded) and delivered to their handlers once it ends: a handler that raises
+    (Ctrl-C's KeyboardInterrupt) then never fires inside a physics callback, mid-step. Only
+    the main thread handles signals; elsewhere nothing changes."""
+    caught: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    previous = {}
+    for number in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(number)
+        if callable(handler):  # SIG_DFL and SIG_IGN act in C (or not at all): left alone
+            previous[number] = signal.signal(number, lambda signum, frame: caught.append(signum))
+    try:
+        yield caught
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+        for number in dict.fromkeys(caught):
+            signal.raise_signal(number)
 
 
 def _pair(values) -> tuple:
