@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import multiprocessing
 import os
 import select
 import signal
@@ -52,6 +53,12 @@ class Terminated(KeyboardInterrupt):
 
 
 def _raise_terminated(signum: int, frame: Any) -> None:
+    """SIGTERM reaches this process only, where Ctrl-C reaches the whole foreground process
+    group: the worker processes (``--workers``) get it as their Ctrl-C, so they stop their
+    runs as they would for one, and this process does not wait for runs nobody will read."""
+    for child in multiprocessing.active_children():
+        with contextlib.suppress(OSError):
+            os.kill(child.pid, signal.SIGINT)
     raise Terminated()
 
 
