@@ -121,13 +121,14 @@ def test_sigterm_of_paper_stops_the_workers_runs_as_ctrl_c_does(tmp_path):
     """SIGTERM reaches the main process only (Ctrl-C reaches the whole process group): it is
     forwarded to the worker processes as their Ctrl-C, so the runs in flight stop and leave
     nothing half-written, instead of running on unseen."""
-    out = tmp_path / "out"
-    process = hurex("paper", "--scenario", "nominal_sine", "--workers", "2", "--no-figures", "--no-gain-study",
-                    "--out", str(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    out, err_file = tmp_path / "out", tmp_path / "stderr.txt"
+    with err_file.open("w") as stderr:  # a file, not a pipe: a worker left running must not hold up the test
+        process = hurex("paper", "--scenario", "nominal_sine", "--workers", "2", "--no-figures", "--no-gain-study",
+                        "--out", str(out), stdout=subprocess.DEVNULL, stderr=stderr)
     in_flight = [out / "nominal_sine" / "pid.partial", out / "nominal_sine" / "ff_pid.partial"]
     wait_for(lambda: all(p.is_dir() for p in in_flight), "both workers' runs to start")
     process.send_signal(signal.SIGTERM)
-    status, err = finish(process)
+    status, err = process.wait(timeout=PATIENCE_S), err_file.read_text()
     assert "Traceback" not in err, err
     assert status == EXIT_TERMINATED
     assert sorted(p.name for p in (out / "nominal_sine").iterdir()) == []  # interrupted, not finished unseen
