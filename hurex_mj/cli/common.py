@@ -1,4 +1,4 @@
-"""What every subcommand shares: exit statuses, the one-line error, and argument types from declared fields."""
+"""What every subcommand shares: exit statuses, signals, the one-line error, argument types from declared fields."""
 
 from __future__ import annotations
 
