@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 from hurex_mj.analysis import plots
 from hurex_mj.analysis.records import controller_label
-from hurex_mj.core.files import atomic_write, refuse_links, replace_folder, staging_folder, write_json
+from hurex_mj.core.files import PARTIAL, atomic_write, refuse_links, replace_folder, staging_folder, write_json
 from hurex_mj.experiments.fault_checks import fault_figures
 from hurex_mj.experiments.record import run_record
 from hurex_mj.physics.params import TwinParams
@@ -47,8 +47,11 @@ VIDEO_CAMERA = "side"
 
 def run_folder(out_dir: Path | str, scenario: str, controller: str) -> Path:
     """``<out_dir>/<scenario>/<controller>``, reached through no symbolic link below
-    `out_dir` (an InputError naming the link: :func:`hurex_mj.core.files.refuse_links`)."""
-    return refuse_links(out_dir, Path(out_dir) / scenario / controller)
+    `out_dir`, its staging name ``<controller>.partial`` no link either (an InputError
+    naming the link: :func:`hurex_mj.core.files.refuse_links`)."""
+    folder = refuse_links(out_dir, Path(out_dir) / scenario / controller)
+    refuse_links(out_dir, folder.with_name(folder.name + PARTIAL))
+    return folder
 
 
 def write_run(folder: Path | str, log: Any, record: dict[str, Any], title: str, figures: bool = True,

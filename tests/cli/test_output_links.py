@@ -70,15 +70,16 @@ def test_run_refuses_a_link_at_the_partial_folder_in_one_line(tmp_path, capsys):
     untouched(elsewhere, keep)
 
 
-def test_paper_refuses_a_linked_run_folder_before_anything_runs(tmp_path, capsys):
+@pytest.mark.parametrize("name", ["ff_pid", "ff_pid.partial"])
+def test_paper_refuses_a_linked_run_folder_before_anything_runs(tmp_path, capsys, name):
     elsewhere, keep = elsewhere_with_a_file(tmp_path)
     out = tmp_path / "out"
     (out / "nominal_sine").mkdir(parents=True)
-    (out / "nominal_sine" / "ff_pid").symlink_to(elsewhere / "pid", target_is_directory=True)
+    (out / "nominal_sine" / name).symlink_to(elsewhere / "pid", target_is_directory=True)
     status = cli.main(["paper", "--scenario", "nominal_sine", "--out", str(out), "--duration", "0.05", "--workers",
                        "1", "--no-figures", "--no-gain-study"])
     assert status == cli.EXIT_BAD_INPUT
-    assert f"{out / 'nominal_sine' / 'ff_pid'} is a symbolic link" in the_error(capsys)
+    assert f"{out / 'nominal_sine' / name} is a symbolic link" in the_error(capsys)
     untouched(elsewhere, keep)
     assert not (out / "metrics.json").exists()  # refused before any run
 
