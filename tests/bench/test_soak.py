@@ -61,16 +61,7 @@ def test_the_air_balance_is_the_physics_tests_law_on_an_open_loop():
     twin = hurex_mj.KneeTwin()
     twin.reset(knee=0.0, pressures_bar=(1.0, 1.2))
     balance = AirBalance(twin)
-    p_log, v_log = [twin.pressures_pa.copy()], [_volumes(twin)]
-    with twin.callbacks():
-        for duties in [(0.7, -0.5)] * 40 + [(-0.6, 0.9)] * 40:
-            balance.before_tick()
-            for _ in range(10):
-                twin.step(duties, twin.params.timestep)
-                balance.after_step()
-                p_log.append(twin.pressures_pa.copy())
-                v_log.append(_volumes(twin))
-    p, v = np.array(p_log), np.array(v_log)
+    p, v = _ticks(twin, balance, [(0.7, -0.5)] * 40 + [(-0.6, 0.9)] * 40)
     p_dv = np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v, axis=0), axis=0)
     m_in, m_out = twin.air_used_per_pma, twin.air_exhausted_per_pma
     expected = (m_in - m_out - (p[-1] * v[-1] - p[0] * v[0] + (GAMMA - 1.0) * p_dv) / (GAMMA * RT)) / m_in
@@ -82,6 +73,21 @@ def _volumes(twin) -> list[float]:
     """Eq 9 (the paper's cubic, coefficients as the physics tests write them) at eq 14's contractions."""
     return [EQ9[0] * x**3 + EQ9[1] * x**2 + EQ9[2] * x + EQ9[3]
             for x in (0.015 + 0.02 * (twin.knee + math.pi / 4), 0.015 + 0.02 * (math.pi / 4 - twin.knee))]
+
+
+def _ticks(twin, balance: AirBalance, duties_per_tick) -> tuple[np.ndarray, np.ndarray]:
+    """Step `twin` 10 ms per duty pair in 1 ms steps, feeding `balance`; the pressures (Pa)
+    and the volumes (m^3) before and after every step."""
+    p_log, v_log = [twin.pressures_pa.copy()], [_volumes(twin)]
+    with twin.callbacks():
+        for duties in duties_per_tick:
+            balance.before_tick()
+            for _ in range(10):
+                twin.step(duties, twin.params.timestep)
+                balance.after_step()
+                p_log.append(twin.pressures_pa.copy())
+                v_log.append(_volumes(twin))
+    return np.array(p_log), np.array(v_log)
 
 
 def test_the_blend_starts_at_the_held_knee_and_ends_on_the_reference():
@@ -134,18 +140,9 @@ def test_a_pma_that_has_drawn_no_air_has_a_finite_balance():
     twin = hurex_mj.KneeTwin()
     twin.reset(knee=0.0, pressures_bar=(1.0, 1.2))
     balance = AirBalance(twin)
-    p_log, v_log = [twin.pressures_pa.copy()], [_volumes(twin)]
-    with twin.callbacks():
-        for duties in [(0.0, -0.6)] * 30:  # the flexor's valve stays shut, the extensor only exhausts
-            balance.before_tick()
-            for _ in range(10):
-                twin.step(duties, twin.params.timestep)
-                balance.after_step()
-                p_log.append(twin.pressures_pa.copy())
-                v_log.append(_volumes(twin))
+    p, v = _ticks(twin, balance, [(0.0, -0.6)] * 30)  # the flexor's valve stays shut, the extensor only exhausts
     m_in, m_out = twin.air_used_per_pma, twin.air_exhausted_per_pma
     assert m_in[0] == 0.0 and m_out[0] == 0.0 and m_in[1] == 0.0 and m_out[1] > BALANCE_FLOOR_KG
-    p, v = np.array(p_log), np.array(v_log)
     p_dv = np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v, axis=0), axis=0)
     residual = m_in - m_out - (p[-1] * v[-1] - p[0] * v[0] + (GAMMA - 1.0) * p_dv) / (GAMMA * RT)
     expected = residual / np.maximum(np.maximum(m_in, m_out), BALANCE_FLOOR_KG)
