@@ -216,3 +216,14 @@ def test_every_install_hint_names_an_extra_of_pyproject_and_none_the_index() -> 
     texts = [root / "README.md", *(root / "hurex_mj").rglob("*.py"), *(root / "docs").rglob("*.md")]
     offending = [str(p.relative_to(root)) for p in texts if "hurex-mj[" in p.read_text(encoding="utf-8")]
     assert not offending, f"`pip install hurex-mj[...]` fails (not on the index): {offending}"
+
+
+def test_no_environment_or_build_output_is_tracked() -> None:
+    """A virtual environment (even a symlink to one) committed by mistake makes every fresh
+    clone, CI's included, run in someone else's environment."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    tracked = subprocess.run(["git", "ls-files"], cwd=root, capture_output=True, text=True, check=True).stdout.split()
+    generated = [p for p in tracked if p.split("/")[0] in {".venv", "build", "site", "out"} or ".egg-info" in p]
+    assert not generated, f"generated files are tracked: {generated}"
