@@ -26,7 +26,7 @@ def checked_answer(t: float, answer: Any, latency: float, latency_limit: float, 
     except (TypeError, ValueError, IndexError):
         trip(t, "controller_nonfinite", (), detail=f"answer {answer!r} is not two duties")
         return None
-    if not math.isfinite(u0 + u1):
+    if not (math.isfinite(u0) and math.isfinite(u1)):  # each: a sum of two huge duties overflows
         trip(t, "controller_nonfinite", (("duty0", u0), ("duty1", u1)))
         return None
     return u0, u1

@@ -418,3 +418,15 @@ def test_noisy_load_cells_in_range_do_not_trip_a_healthy_plant():
     offset = {**base, "faults": [{"kind": "load_cell_offset", "pma": "flexor", "offset_n": 600.0, "start_s": 1.0}]}
     log = run_scenario(parse(offset, name="noisy_load_cell_offset"), "ff_pid")
     assert [e["cause"] for e in log.events][:1] == ["force_mismatch"]
+
+
+@pytest.mark.parametrize("answer, usable", [((8.99e307, 8.99e307), True), ((-1.7e308, -1.7e308), True),
+                                            ((math.inf, 0.0), False), ((0.0, math.nan), False)])
+def test_the_watchdog_takes_huge_finite_duties_and_refuses_non_finite_ones(answer, usable):
+    """Hypothesis found an action of 8.99e307 twice taken as non-finite (their sum overflows):
+    huge finite duties are the valves' to clip, not a watchdog trip."""
+    from hurex_mj.sim.watchdog import checked_answer
+
+    trips = []
+    result = checked_answer(0.0, answer, 0.0, 0.005, lambda *args, **kwargs: trips.append(args[1]))
+    assert (result == answer, trips) == (True, []) if usable else (result is None and trips == ["controller_nonfinite"])
